@@ -73,18 +73,27 @@ DISCRETIZATIONS = ("euler", "implicit", "proper")
 NEWTON_ITERATIONS = 8
 #: Below this exponent a term is "flat" and :func:`newton_iterations` adds steps (λ = −0.49 for q).
 FLAT_EXPONENT = 0.02
+# An exponent less than this many decades beyond a whole number of decades below
+# FLAT_EXPONENT counts as that whole number. q = 1 + 2λ carries the rounding error of λ
+# (about 1e-16) into a q near zero, relative error about 1e-16/q: λ = −0.499999 gives
+# q = 2e-6·(1 − 2.7e-11), 1.2e-11 decades past four. One ppm of q (4.3e-7 decades) covers
+# that down to q near 1e-10, and a q within it needs the same steps as the whole number.
+_DECADE_TOL = 4.3e-7
 
 
 def newton_iterations(exponents) -> int:
     """Newton steps that :func:`monotone_root` takes for these exponents.
 
     :data:`NEWTON_ITERATIONS` when the smallest positive exponent is at least
-    :data:`FLAT_EXPONENT`, and two more per decade below: a term ``b·x^q`` with a small ``q``
-    is nearly flat (it tends to the set-valued sign of ``λ = −½`` as ``q =
-    1 + 2λ → 0``), and the steps from the upper bracket take longer to
-    reach its root. The count keeps a margin of two over the steps that
-    reached round-off in the tests (three at λ = −0.3, six at λ = −0.49,
-    fourteen at λ = −0.499999).
+    :data:`FLAT_EXPONENT`, and two more per decade (or part of a decade, rounded up)
+    below: a term ``b·x^q`` with a small ``q`` is nearly flat (it tends to the
+    set-valued sign of ``λ = −½`` as ``q = 1 + 2λ → 0``), and the steps from the upper
+    bracket take longer to reach its root. An exponent within one part per million of a
+    whole number of decades below counts as that number, so that ``q = 1 + 2λ``
+    computed from a decimal λ (``λ = −0.499999`` gives ``q`` 2.7e-11 below ``2e-6``)
+    is not charged a decade for its round-off. The count keeps a margin of two over
+    the steps that reached round-off in the tests (three at λ = −0.3, six at
+    λ = −0.49, fourteen at λ = −0.499999).
 
     Parameters
     ----------
@@ -106,6 +115,8 @@ def newton_iterations(exponents) -> int:
     --------
     >>> newton_iterations([0.7, 0.4]), newton_iterations([0.5005, 2e-3])
     (8, 10)
+    >>> newton_iterations([1 - 0.499999, 1 - 2 * 0.499999])
+    16
     """
     e = v.all_finite(v.as_array(exponents, "exponents"), "exponents")
     if np.any(e < 0):
@@ -113,7 +124,8 @@ def newton_iterations(exponents) -> int:
     e = e[e > 0]
     if e.size == 0 or e.min() >= FLAT_EXPONENT:
         return NEWTON_ITERATIONS
-    return NEWTON_ITERATIONS + 2 * math.ceil(math.log10(FLAT_EXPONENT / float(e.min())) - 1e-12)
+    decades = math.log10(FLAT_EXPONENT / float(e.min()))
+    return NEWTON_ITERATIONS + 2 * math.ceil(decades - _DECADE_TOL)
 
 
 class _Numpy:

@@ -143,6 +143,17 @@ def test_solver_residual_is_at_round_off(rng, lam):
     assert _residual(dz.monotone_root(c, a, p, b, q, iterations=0), c, a, p, b, q).max() > 1e-4
 
 
+# λ typed as a decimal and q = 1 + 2λ computed from it, as a controller does: q lands a few
+# units of round-off beside 0.02·10⁻ⁿ, which must count as n decades, not n + 1.
+@pytest.mark.parametrize("lam, decades", [
+    (-0.45, 0), (-0.49, 0),                                   # q ≥ FLAT_EXPONENT
+    (-0.499, 1), (-0.4999, 2), (-0.49999, 3), (-0.499999, 4), (-0.4999999, 5), (-0.49999999, 6),
+    (-0.491, 1), (-0.4995, 2), (-0.49995, 3),                 # part of a decade, rounded up
+])
+def test_newton_iterations_two_more_per_decade_below_the_flat_exponent(lam, decades):
+    assert dz.newton_iterations([1.0 + lam, 1.0 + 2.0 * lam]) == dz.NEWTON_ITERATIONS + 2 * decades
+
+
 def test_solver_with_other_proportional_exponents(rng):
     lam = rng.uniform(-0.49, -0.01, 20000)
     for exponent in (0.05, 0.5, 1.0, 1.5):
