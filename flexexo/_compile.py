@@ -32,6 +32,9 @@ from pathlib import Path
 #: CasADi's virtual machine on every CPU (fusing would change the last bits where FMA exists).
 CFLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
 LIBS = ("-lm",)
+#: Added for code meant to be vectorized (the batch's lanes): the CPU's own vector width.
+#: Such a library runs only on CPUs like this one, so the key names the CPU's target flags.
+VECTOR_CFLAGS = ("-O3", "-march=native", "-mprefer-vector-width=512")
 #: Permission bits that must be clear on the cache folder, its libraries and sidecars.
 _UNSAFE_BITS = 0o022
 
@@ -60,6 +63,18 @@ def compiler_version(cc: str) -> str:
         return ""
     lines = (proc.stdout or proc.stderr).strip().splitlines()
     return lines[0].strip() if lines else ""
+
+
+@functools.lru_cache(maxsize=None)
+def native_target(cc: str) -> str:
+    """What ``-march=native`` means to ``cc`` here (the driver's expanded flags), or ''."""
+    try:
+        proc = subprocess.run([cc, "-march=native", "-E", "-v", "-x", "c", os.devnull],
+                              capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    lines = [ln for ln in proc.stderr.splitlines() if "-march=" in ln and "cc1" in ln]
+    return lines[0].split(" -", 1)[-1] if lines else proc.stderr[-2000:]
 
 
 def cache_root() -> Path:
@@ -105,13 +120,15 @@ def _sidecar(lib: Path) -> Path:
     return lib.with_name(lib.name + ".sha256")
 
 
-def library_path(source: str, name: str, cc: str, out_dir: Path) -> Path:
+def library_path(source: str, name: str, cc: str, out_dir: Path, flags: tuple = ()) -> Path:
     """Where the library for ``source`` compiled by ``cc`` lives in ``out_dir``.
 
     The key covers the source, every flag, the compiler's path and its
-    ``--version`` line, so a library is never reused across compilers or flags.
+    ``--version`` line, so a library is never reused across compilers or flags;
+    with ``-march=native`` among ``flags``, also the CPU's target flags.
     """
-    key = "\0".join([source, *CFLAGS, *LIBS, cc, compiler_version(cc)])
+    native = native_target(cc) if "-march=native" in flags else ""
+    key = "\0".join([source, *CFLAGS, *flags, *LIBS, cc, compiler_version(cc), native])
     digest = hashlib.sha256(key.encode()).hexdigest()[:16]
     suffix = sysconfig.get_config_var("SHLIB_SUFFIX") or ".so"
     return out_dir / f"{name}_{digest}{suffix}"
@@ -145,7 +162,7 @@ def _remove(lib: Path) -> None:
             pass
 
 
-def _build(source: str, cc: str, lib: Path) -> None:
+def _build(source: str, cc: str, lib: Path, flags: tuple = ()) -> None:
     """Compile ``source`` into ``lib`` and record its sha256; raise CacheError on failure."""
     try:
         with tempfile.TemporaryDirectory(dir=lib.parent) as tmp:
@@ -153,7 +170,7 @@ def _build(source: str, cc: str, lib: Path) -> None:
             c_file.write_text(source)
             tmp_lib = Path(tmp, lib.name)
             try:
-                proc = subprocess.run([cc, *CFLAGS, str(c_file), "-o", str(tmp_lib), *LIBS],
+                proc = subprocess.run([cc, *CFLAGS, *flags, str(c_file), "-o", str(tmp_lib), *LIBS],
                                       capture_output=True, text=True)
             except (OSError, subprocess.SubprocessError) as e:
                 raise CacheError(f"compiler {cc} could not run: {e}") from e
@@ -172,15 +189,16 @@ def _build(source: str, cc: str, lib: Path) -> None:
         raise CacheError(f"cannot write to the cache folder {lib.parent}: {e}") from e
 
 
-def _ensure(source: str, name: str, cc: str, out_dir: Path, rebuild: bool) -> Path:
+def _ensure(source: str, name: str, cc: str, out_dir: Path, rebuild: bool,
+            flags: tuple = ()) -> Path:
     """A verified library for ``source``: the cached one, or a new build."""
-    lib = library_path(source, name, cc, out_dir)
+    lib = library_path(source, name, cc, out_dir, flags)
     if rebuild:
         _remove(lib)
     if not rebuild and (lib.exists() or _sidecar(lib).exists()):
         verify_library(lib)
         return lib
-    _build(source, cc, lib)
+    _build(source, cc, lib, flags)
     verify_library(lib)
     return lib
 
@@ -194,12 +212,15 @@ def _warn_fallback(where, reason) -> None:
                       RuntimeWarning, stacklevel=3)
 
 
-def load_external(fn_name: str, source: str, name: str, cache_dir=None, loader=None):
+def load_external(fn_name: str, source: str, name: str, cache_dir=None, loader=None,
+                  flags: tuple = (), quiet: bool = False):
     """Load Function ``fn_name`` from ``source`` compiled into the cache, or None.
 
     ``None`` means "use the un-compiled Function": silently when there is no
     compiler, with one RuntimeWarning per process when the cache could not
-    give a safe, loadable library even after deleting it and compiling once more.
+    give a safe, loadable library even after deleting it and compiling once more
+    (``quiet``: no warning, for code that has a compiled alternative). ``flags``
+    are added to :data:`CFLAGS`.
     """
     if loader is None:
         import casadi as ca
@@ -216,7 +237,7 @@ def load_external(fn_name: str, source: str, name: str, cache_dir=None, loader=N
     reason = None
     for attempt in range(2):
         try:
-            lib = _ensure(source, name, cc, out_dir, rebuild=attempt > 0)
+            lib = _ensure(source, name, cc, out_dir, rebuild=attempt > 0, flags=flags)
         except CacheError as e:
             reason = e
             continue
@@ -224,15 +245,16 @@ def load_external(fn_name: str, source: str, name: str, cache_dir=None, loader=N
             return loader(fn_name, str(lib))
         except Exception as e:  # noqa: BLE001 -- whatever dlopen or CasADi says, fall back
             reason = f"library {lib} failed to load: {e}"
-    _warn_fallback(where, reason)
+    if not quiet:
+        _warn_fallback(where, reason)
     return None
 
 
-def compile_c_source(source: str, name: str, cache_dir=None) -> Path | None:
+def compile_c_source(source: str, name: str, cache_dir=None, flags: tuple = ()) -> Path | None:
     """Compile C ``source`` into a verified shared library; reuse it if already built.
 
     Returns ``None`` when there is no compiler or the library cannot be built
-    or verified.
+    or verified. ``flags`` are added to :data:`CFLAGS`.
     """
     cc = find_compiler()
     if cc is None:
@@ -243,7 +265,7 @@ def compile_c_source(source: str, name: str, cache_dir=None) -> Path | None:
         return None
     for attempt in range(2):
         try:
-            return _ensure(source, name, cc, out_dir, rebuild=attempt > 0)
+            return _ensure(source, name, cc, out_dir, rebuild=attempt > 0, flags=flags)
         except CacheError:
             continue
     return None

@@ -1,11 +1,11 @@
 """Many closed-loop runs at once: local worker processes, or a Dask cluster."""
 from __future__ import annotations
 
-import copy
+import pickle
 
 import numpy as np
 
-from flexexo import engine, layouts
+from flexexo import engine, lanes, layouts
 from flexexo.controllers import Controller
 from flexexo.references import Reference
 from flexexo.model import casadi_function
@@ -21,22 +21,34 @@ _BATCH_JOB: dict = {}
 
 #: A batch computes the inputs once for all its runs when they take at most this many bytes.
 _SHARED_INPUT_BYTES = 64 * 2**20
+#: Bytes of records a block of runs side by side may hold at once (a block is at most 64 runs).
+_BLOCK_RECORD_BYTES = 256 * 2**20
 
 
-def _batch_run(i):
-    """Run ``i`` of the batch in ``_BATCH_JOB``: its result, or ``summary(result)``."""
-    job = _BATCH_JOB
+def _recording(job):
     if job["U"] is not None:
         U = job["U"]
         source = lambda k0, k1: U[k0:k1]  # noqa: E731 -- the batch's shared inputs
     else:
         source = _Inputs(*job["inputs"])
-    recording = _Recording(source, job["every"])
+    return _Recording(source, job["every"])
+
+
+def _result(job, i, run, recording):
+    # Each result owns its metadata (the shared parts are not aliased between results); a
+    # pickle round trip is a deep copy several times faster than copy.deepcopy.
+    meta = pickle.loads(pickle.dumps(job["meta"][i], pickle.HIGHEST_PROTOCOL))
+    res = _finish(run, recording, job["Ts"], job["n"], job["bounds"], meta)
+    return res if job["summary"] is None else job["summary"](res)
+
+
+def _batch_run(i):
+    """Run ``i`` of the batch in ``_BATCH_JOB``, alone: its result, or ``summary(result)``."""
+    job = _BATCH_JOB
+    recording = _recording(job)
     run = engine.run_chunked(job["horizon"], job["xa0"][i], recording, job["n"], job["P"][i],
                              job["every"], job["bounds"])
-    # Each result owns its metadata (the shared parts are not aliased between results).
-    res = _finish(run, recording, job["Ts"], job["n"], job["bounds"], copy.deepcopy(job["meta"][i]))
-    return res if job["summary"] is None else job["summary"](res)
+    return _result(job, i, run, recording)
 
 
 def _rest_states(plants, q) -> np.ndarray:
@@ -54,6 +66,16 @@ def _rest_states(plants, q) -> np.ndarray:
 
 
 def _batch_block(indices):
+    """The runs ``indices`` of ``_BATCH_JOB``: side by side on the lanes when they can be."""
+    job = _BATCH_JOB
+    rows = engine._records_in(0, job["n"], job["every"])
+    fits = len(indices) * rows * layouts.RECORD.size * 8 <= _BLOCK_RECORD_BYTES
+    if len(indices) > 1 and fits and job["horizon"].lanes() is not None:
+        recording = _recording(job)  # the inputs, and so the references, are shared
+        idx = [int(i) for i in indices]
+        runs = engine.run_batch(job["horizon"], [job["xa0"][i] for i in idx], recording,
+                                job["n"], [job["P"][i] for i in idx], job["every"], job["bounds"])
+        return [_result(job, i, run, recording) for i, run in zip(idx, runs)]
     return [_batch_run(int(i)) for i in indices]
 
 
@@ -95,7 +117,10 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
     Every run shares the controller, the reference, the sensor and the
     disturbances; only the plant differs. The compiled loop is built once and
     the runs are shared among ``workers`` forked processes (one per core),
-    or sent to a Dask cluster (``scheduler``). Every keyword of
+    or sent to a Dask cluster (``scheduler``). In each process the runs go
+    side by side, :data:`flexexo.lanes.LANES` plants in the vector registers
+    at once (see :mod:`flexexo.lanes`), and give bit for bit what each plant
+    gives alone. Every keyword of
     :func:`~flexexo.simulation.simulate` except ``method`` is accepted; each run
     starts at rest at ``q_r(0⁻)`` for its own plant unless ``x0`` is given.
 
@@ -221,12 +246,18 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
     U = _Inputs(*inputs)(0, n) if n * layouts.INPUT.size * 8 <= _SHARED_INPUT_BYTES else None
     job = dict(loop=loop, n=n, xa0=xa0s, P=Ps, meta=metas, U=U, inputs=inputs, every=every,
                bounds=bounds, Ts=Ts, summary=summary)
-    per_block = max(1, min(64, -(-len(plants) // (4 * workers))))
+    # Blocks of whole lane groups, at most 64 runs, fewer when their records are long.
+    per_block = -(-len(plants) // (4 * workers))
+    per_block = min(64, -(-per_block // lanes.LANES) * lanes.LANES)
+    rows = engine._records_in(0, n, every)
+    per_block = max(1, min(per_block, _BLOCK_RECORD_BYTES // (rows * layouts.RECORD.size * 8)))
     blocks = [np.arange(i, min(len(plants), i + per_block))
               for i in range(0, len(plants), per_block)]
     if scheduler is not None:
         return [r for part in _dask_map(scheduler, job, blocks) for r in part]
     _BATCH_JOB.update(job, horizon=_horizon(*loop))
+    if any(len(b) > 1 for b in blocks):
+        _BATCH_JOB["horizon"].lanes()  # built before the workers fork, so that they share it
     try:
         if workers > 1 and len(plants) > 1 and "fork" in multiprocessing.get_all_start_methods():
             with multiprocessing.get_context("fork").Pool(min(workers, len(blocks))) as pool:

@@ -60,7 +60,7 @@ RULES = {
              "|a| and |b|, and is reversed if mean(a − b) does; the claim is reproduced if every "
              "inequality holds, not reproduced if one is reversed, inconclusive otherwise",
     "event": "reproduced if the event happens in every seed, not reproduced if in none, "
-             "inconclusive otherwise",
+             "inconclusive otherwise (also where a seed's run cannot decide it)",
     "none": "not testable: the paper defines no measure and its figures are not available",
 }
 #: Rules applied before any of :data:`RULES`, in this order.
@@ -302,7 +302,11 @@ CLAIMS = (
               "largest error", f"{_S4}, Case 4", "event", None, "", "c4_max_at_reversal",
               "ISTSMC's largest |e1| after 5 s lies within 0.5 s of a reversal of q_r1 (which "
               "falls at π, 3π, … s); the window started at 2 s until the first ladder run showed "
-              "that the largest error after 2 s was the tail of the start-up transient",
+              "that the largest error after 2 s was the tail of the start-up transient. Revised: "
+              "every sample within 0.1 % of the largest counts as the largest, and the run "
+              "cannot decide the event when some lie near a reversal and some do not, since a "
+              "change in the last bits of the simulation's sine and cosine moved the largest "
+              "sample of the first baseline's plateau out of the window",
               ("ISTSMC",), figure="case4-figure"),
     ClaimSpec("C4-torque", "4", "ISTSMC's torque is similar in size to STSMC's",
               "the control torque of ISTSMC is similar to the other two methods",
@@ -487,13 +491,19 @@ def judge_order(pairs_per_seed) -> str:
     return "inconclusive"
 
 
+def _undecided(flag) -> bool:
+    """A seed's event flag that its run could not decide: None or NaN."""
+    return flag is None or (isinstance(flag, float) and math.isnan(flag))
+
+
 def judge_event(flags) -> str:
     """Rule "event": the event happened in each seed (booleans).
 
     Parameters
     ----------
     flags : iterable of bool
-        One per seed: whether the event happened.
+        One per seed: whether the event happened; None or NaN where that
+        seed's run could not decide it.
 
     Returns
     -------
@@ -501,6 +511,9 @@ def judge_event(flags) -> str:
         ``"reproduced"`` if it happened in every seed, ``"not reproduced"``
         if in none, ``"inconclusive"`` otherwise.
     """
+    flags = list(flags)
+    if any(_undecided(f) for f in flags):  # a seed whose run cannot decide the event
+        return "inconclusive"
     flags = [bool(f) for f in flags]
     if all(flags):
         return "reproduced"
@@ -599,7 +612,9 @@ def judge(spec: ClaimSpec, numbers: list, scenario: str = "") -> Verdict:
         return mk(verdict, text, f"{spec.how} ({RULES['order'].split(':')[0]})")
     if spec.rule == "event":
         verdict = judge_event(values)
-        return mk(verdict, f"in {sum(map(bool, values))} of {seeds} seeds", spec.how)
+        undecided = sum(map(_undecided, values))
+        return mk(verdict, f"in {sum(v is True or v == 1 for v in values)} of {seeds} seeds"
+                  + (f", undecided in {undecided}" if undecided else ""), spec.how)
     mean, sd = _stat(values)
     if spec.rule == "number":
         verdict = judge_number(mean, spec.paper)

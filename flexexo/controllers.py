@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 
 from flexexo import _validation as v
-from flexexo.discretization import DISCRETIZATIONS, update
+from flexexo.discretization import DISCRETIZATIONS, _Casadi, _update, update
 from flexexo.model import casadi_function
 from flexexo.params import PARAM_NAMES, Params
 from flexexo.paper import TABLE2, surface_gains
@@ -470,9 +470,13 @@ class SuperTwisting(Controller):
 
     Notes
     -----
-    :meth:`constants` is ``[c1, c2, c3, k1, k2]`` followed by the parameter
-    vector of ``model`` (15); ``diag`` is ``[s1, s2, z1, z2]``, with ``z``
-    the integral state before the sample's update.
+    :meth:`constants` is ``[c1, c2, c3, k1, k2]``, then the parameter
+    vector of ``model`` (15), then ``[λ, p]`` (the proportional exponent);
+    ``diag`` is ``[s1, s2, z1, z2]``, with ``z`` the integral state before
+    the sample's update. The explicit law (``"euler"``) reads λ and p from
+    these constants, so one compiled law serves every λ; the implicit laws
+    are built for their λ (the number of solver steps depends on it) and
+    leave those two entries unread.
     """
 
     kind = "smc"
@@ -497,7 +501,8 @@ class SuperTwisting(Controller):
         super().__init__(Ts)
 
     def constants(self):
-        return np.concatenate([self.c, [self.k1, self.k2], self.model.to_vector()])
+        return np.concatenate([self.c, [self.k1, self.k2], self.model.to_vector(),
+                               [self.lam, self.exponent]])
 
     def settings(self):
         return {"kind": self.kind, "c": self.c.tolist(), "k1": self.k1, "k2": self.k2,
@@ -505,6 +510,8 @@ class SuperTwisting(Controller):
                 "discretization": self.discretization, "model": self.model.to_dict()}
 
     def structure(self):
+        if self.discretization == "euler":  # λ and p are inputs of the explicit law
+            return (self.kind, self.Ts, None, None, "euler")
         return (self.kind, self.Ts, self.lam, self.exponent, self.discretization)
 
     @staticmethod
@@ -512,12 +519,16 @@ class SuperTwisting(Controller):
         kind, Ts, lam, exponent, discretization = structure
         n_p = len(PARAM_NAMES)
         xc, y, r, k = (ca.SX.sym("xc", 2), ca.SX.sym("y", 8), ca.SX.sym("r", 10),
-                       ca.SX.sym("k", 5 + n_p))
-        c, k1, k2, p = k[0:3], k[3], k[4], k[5:]
+                       ca.SX.sym("k", 7 + n_p))
+        c, k1, k2, p = k[0:3], k[3], k[4], k[5:5 + n_p]
         z = xc
         s = casadi_function("sliding_variable")(y, r, c, p)
         # ṡ = u_m for the nominal model; the discretization says how u_m and z⁺ follow from s, z
-        u_m, z_next = update(discretization, s, z, Ts, k1, k2, lam, exponent)
+        if discretization == "euler":
+            # the same expression as update("euler", ...), with λ and p symbols
+            u_m, z_next = _update(_Casadi, "euler", s, z, float(Ts), k1, k2, k[5 + n_p], k[6 + n_p])
+        else:
+            u_m, z_next = update(discretization, s, z, Ts, k1, k2, lam, exponent)
         tau = casadi_function("equivalent_control")(y, r, c, u_m, p)
         return ca.Function(f"{kind}_law", [xc, y, r, k], [tau, z_next, ca.vertcat(s, z)],
                            ["xc", "y", "r", "k"], ["tau", "xc_next", "diag"])

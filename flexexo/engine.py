@@ -13,6 +13,10 @@ controller period (``sample(xa, u, P) -> (xa_next, rec)``, see
 * **VM** (no compiler, ``compile=False``, or an unusable cache): CasADi's
   virtual machine runs ``mapaccum`` over blocks of samples.
 
+* **Lanes** (a batch, :func:`run_batch`): the same sample rewritten over
+  several plants side by side, vectorized (see :mod:`flexexo.lanes`); built
+  the first time a batch asks for it.
+
 Either way the horizon is run in chunks of at most :data:`CHUNK` samples:
 the inputs of a chunk are made just before it runs, and only the decimated
 records are kept, so memory grows with what is recorded, not with the
@@ -26,10 +30,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from flexexo import _compile
+from flexexo import _compile, lanes
 from flexexo.layouts import ANGLES, INPUT, RATES, RECORD
 
-__all__ = ["CHUNK", "Horizon", "horizon_for", "run_chunked"]
+__all__ = ["CHUNK", "Horizon", "horizon_for", "run_chunked", "run_batch"]
 
 #: Samples per chunk: the inputs of one chunk are 8192 × 20 floats (1.3 MB).
 CHUNK = 8192
@@ -47,17 +51,7 @@ _DRIVER = r"""
 #define FX_NU {n_u}
 #define FX_NREC {n_rec}
 
-static int fx_outside(const casadi_real* rec, const casadi_real* bounds) {{
-  static const int angles[4] = {{{angles}}}, rates[4] = {{{rates}}};
-  int i;
-  for (i = 0; i < FX_NREC; ++i) if (!isfinite(rec[i])) return 1;
-  for (i = 0; i < 4; ++i) {{
-    if (fabs(rec[angles[i]]) > bounds[0]) return 1;
-    if (fabs(rec[rates[i]]) > bounds[1]) return 1;
-  }}
-  return 0;
-}}
-
+{outside}
 /* Run `sample` from state xa over n samples of inputs U (n x FX_NU, row-major)
    with settings P. Sample k of the chunk is sample k0 + k of the run; its record
    is copied to rec_out when (k0 + k) % every == 0. Stops before the first
@@ -128,6 +122,19 @@ class Horizon:
 
     def __post_init__(self):
         self._blocks = {}  # VM path: mapaccum Functions by block length
+        self._lanes = False  # the batch driver: False until asked for, then it or None
+
+    def lanes(self):
+        """The compiled batch driver over :data:`flexexo.lanes.LANES` plants, or None.
+
+        Built on first use (and kept in the compiled-code cache); None when
+        this horizon is not compiled, its sample graph has no lane form, or
+        the vectorized library cannot be built here (the batch then runs its
+        plants one after the other, with the same results).
+        """
+        if self._lanes is False:
+            self._lanes = _lanes_driver(self.sample) if self.compiled else None
+        return self._lanes
 
     def run_chunk(self, xa: np.ndarray, U: np.ndarray, P: np.ndarray, k0: int, every: int,
                   bounds, out: np.ndarray) -> tuple[int, int | None]:
@@ -227,7 +234,7 @@ def first_outside(rec: np.ndarray, bounds) -> int | None:
     return int(idx[0]) if idx.size else None
 
 
-def _driver_source(sample: ca.Function) -> str:
+def _casadi_source(sample: ca.Function) -> str:
     import tempfile
     from pathlib import Path
 
@@ -235,11 +242,15 @@ def _driver_source(sample: ca.Function) -> str:
         gen = ca.CodeGenerator("sample.c", {"with_header": False})
         gen.add(sample)
         gen.generate(tmp + "/")
-        src = Path(tmp, "sample.c").read_text()
-    return src + _DRIVER.format(n_xa=sample.size1_in(0), n_u=sample.size1_in(1),
-                                n_rec=sample.size1_out(1),
-                                angles=", ".join(map(str, ANGLES)),
-                                rates=", ".join(map(str, RATES)))
+        return Path(tmp, "sample.c").read_text()
+
+
+def _driver_source(sample: ca.Function) -> str:
+    # The sines and cosines of flexexo.lanes, so that a batch's lanes give the same floats.
+    n_rec = sample.size1_out(1)
+    return lanes.scalar_source(_casadi_source(sample)) + _DRIVER.format(
+        n_xa=sample.size1_in(0), n_u=sample.size1_in(1), n_rec=n_rec,
+        outside=lanes.outside_source(n_rec))
 
 
 def _flattened(sample: ca.Function) -> ca.Function:
@@ -273,14 +284,35 @@ def _flattened(sample: ca.Function) -> ca.Function:
 _FLATTEN_MAX = 50_000
 
 
-def _load_driver(name: str, path: str):
+_VP, _LL = ctypes.c_void_p, ctypes.c_longlong
+#: The C entry points: argument and result types.
+_SIGNATURES = {
+    "flexexo_horizon": ([_VP, _VP, _VP, _LL, _LL, _LL, _VP, _VP, ctypes.POINTER(_LL)], _LL),
+    "flexexo_batch": ([_VP, _VP, _VP, _LL, _LL, _LL, _LL, _VP, _VP, _LL, _VP, _VP], None),
+}
+
+
+def _load_entry(name: str, path: str):
+    """The C function ``name`` of the library at ``path``, typed by :data:`_SIGNATURES`."""
     lib = ctypes.CDLL(path)
-    fn = lib.flexexo_horizon
-    vp, ll = ctypes.c_void_p, ctypes.c_longlong
-    fn.argtypes = [vp, vp, vp, ll, ll, ll, vp, vp, ctypes.POINTER(ll)]
-    fn.restype = ll
+    fn = getattr(lib, name)
+    fn.argtypes, fn.restype = _SIGNATURES[name]
     fn._flexexo_lib = lib  # keep the library loaded while the function lives
     return fn
+
+
+def _lanes_driver(sample: ca.Function):
+    """The batch driver for ``sample`` (see :mod:`flexexo.lanes`), or None."""
+    flat = _flattened(sample)
+    try:
+        code = lanes.lane_source(_casadi_source(flat))
+    except ValueError:
+        return None
+    code += lanes.BATCH_DRIVER.format(n_xa=flat.size1_in(0), n_u=flat.size1_in(1),
+                                      n_p=flat.size1_in(2), n_rec=flat.size1_out(1),
+                                      outside=lanes.outside_source(flat.size1_out(1)))
+    return _compile.load_external("flexexo_batch", code, "flexexo_batch", loader=_load_entry,
+                                  flags=_compile.VECTOR_CFLAGS, quiet=True)
 
 
 def horizon_for(sample: ca.Function, compile: bool) -> Horizon:
@@ -302,7 +334,7 @@ def horizon_for(sample: ca.Function, compile: bool) -> Horizon:
         raise ValueError("internal: sample does not follow the INPUT and RECORD layouts")
     if compile:
         fn = _compile.load_external("flexexo_horizon", _driver_source(_flattened(sample)),
-                                    "flexexo_horizon", loader=_load_driver)
+                                    "flexexo_horizon", loader=_load_entry)
         if fn is not None:
             return Horizon(sample, True, fn)
     return Horizon(sample, False)
@@ -354,3 +386,59 @@ def run_chunked(horizon: Horizon, xa0, inputs, n: int, P, every: int, bounds,
             stopped = k0 + bad
             break
     return out[:written], stopped
+
+
+def run_batch(horizon: Horizon, xa0, inputs, n: int, P, every: int, bounds,
+              chunk: int | None = None):
+    """Run ``n`` samples of several plants side by side, keeping every ``every``-th record.
+
+    The plants share their inputs and differ in their initial states and
+    settings; they run on the batch driver of :meth:`Horizon.lanes`, which
+    must exist. Each plant's records are those :func:`run_chunked` gives for
+    it alone, bit for bit.
+
+    Parameters
+    ----------
+    horizon : Horizon
+        A compiled horizon whose :meth:`~Horizon.lanes` is not None.
+    xa0 : (m, n_xa) array_like
+        Each plant's initial loop state.
+    inputs : callable
+        ``inputs(k0, k1) -> (k1 − k0, 20)`` array, shared by the plants, asked
+        for in order.
+    n : int
+        Samples in each run.
+    P : (m, n_P) array_like
+        Each plant's settings.
+    every : int
+        Decimation: samples ``0, every, 2·every, …`` are recorded.
+    bounds : (float, float)
+        Divergence bounds on angles [rad] and rates [rad/s].
+    chunk : int, optional
+        Samples per chunk; :data:`CHUNK` by default.
+
+    Returns
+    -------
+    list of (rec, stopped)
+        Per plant, as :func:`run_chunked` returns them.
+    """
+    fn = horizon.lanes()
+    if fn is None:
+        raise ValueError("internal: this horizon has no batch driver")
+    chunk = CHUNK if chunk is None else chunk
+    xa = np.array(xa0, dtype=float, order="C")
+    P = np.ascontiguousarray(P, dtype=float)
+    m = len(xa)
+    rows = _records_in(0, n, every)
+    out = np.empty((m, rows, RECORD.size))
+    written = np.zeros(m, dtype=np.int64)
+    stopped = np.full(m, -1, dtype=np.int64)
+    b = np.ascontiguousarray(bounds, dtype=float)
+    for k0 in range(0, n, chunk):
+        k1 = min(n, k0 + chunk)
+        U = np.ascontiguousarray(inputs(k0, k1), dtype=float)
+        fn(_ptr(xa), _ptr(U), _ptr(P), m, k1 - k0, k0, every, _ptr(b), _ptr(out), rows,
+           written.ctypes.data_as(ctypes.c_void_p), stopped.ctypes.data_as(ctypes.c_void_p))
+        if np.all(stopped >= 0):
+            break
+    return [(out[i, :written[i]], None if stopped[i] < 0 else int(stopped[i])) for i in range(m)]

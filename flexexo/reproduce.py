@@ -58,6 +58,11 @@ RMSE_WINDOW = (2.0, 20.0)
 CASE3_WINDOW = (5.0, 20.0)
 #: Where Case 4's largest error is looked for [s]: after the start-up transient.
 REVERSAL_FROM = 5.0
+#: Relative band under Case 4's largest |e1|: every sample inside it counts as "the largest",
+#: since where the error has a plateau, which sample is largest is a matter of rounding.
+PEAK_BAND = 1e-3
+#: How near a reversal the largest error must lie [s].
+REVERSAL_WINDOW = 0.5
 #: Plausibility: speed a drive can give at the reducer output [rad/s]: a small
 #: DC motor's no-load speed of about 8000 rpm behind the assumed 30:1 reducer.
 SPEED_LIMIT = 8000 * 2 * math.pi / 60 / 30
@@ -174,7 +179,8 @@ def case_numbers(case: str, runs: dict, a: Assumptions) -> dict:
         ``rmse_deg``, ``steady_error_deg``, ``reversal_error_deg`` [deg],
         ``peak_torque_Nm`` [N·m], ``chattering_Nm_per_s`` [N·m/s], and
         ``t_max_error_s``, ``reversal_times_s`` [s],
-        ``max_error_near_reversal``. Case 3 is one entry ``"ISTSMC"``
+        ``max_error_near_reversal`` (:func:`peak_near_reversal`; NaN where
+        undecided). Case 3 is one entry ``"ISTSMC"``
         (status of all its runs) and lists over :data:`CASE3_LAMBDAS`:
         ``lambdas``, ``rmse_deg`` [deg], ``chattering_Nm_per_s`` [N·m/s].
         The sampling sweep, for ``"STSMC"`` and ``"ISTSMC"``: ``rmse_deg``
@@ -240,7 +246,9 @@ def case_numbers(case: str, runs: dict, a: Assumptions) -> dict:
                     "reversal_error_deg": rev,
                     "t_max_error_s": tmax,
                     "reversal_times_s": revt.tolist(),
-                    "max_error_near_reversal": bool(revt.size and np.min(np.abs(revt - tmax)) <= 0.5),
+                    # NaN where the run cannot decide (None would not survive the JSON file)
+                    "max_error_near_reversal": _undecided_as_nan(
+                        peak_near_reversal(r.t[after], r.error[after, 0], revt)),
                     "peak_torque_Nm": [float(np.max(np.abs(r.tau[:, j]))) for j in (0, 1)],
                     "chattering_Nm_per_s": [metrics.chattering_index(r.t, r.tau[:, j]) for j in (0, 1)],
                 })
@@ -260,6 +268,53 @@ def case_numbers(case: str, runs: dict, a: Assumptions) -> dict:
     else:
         raise ValueError(f"case: expected one of {list(CASES)}, got {case!r}")
     return out
+
+
+def peak_near_reversal(t, error, reversals, within: float = REVERSAL_WINDOW,
+                       band: float = PEAK_BAND):
+    """Whether the largest ``|error|`` lies within ``within`` of a reversal.
+
+    Every sample whose ``|error|`` is within ``band`` (relative) of the
+    largest counts as the largest: on a plateau, which of them is largest
+    depends on the last bits of the arithmetic, so the answer must hold for
+    all of them.
+
+    Parameters
+    ----------
+    t, error : (n,) array_like
+        Sample times [s] and the error [rad].
+    reversals : array_like or None
+        Times of the reference's reversals [s].
+    within : float
+        Window around a reversal [s].
+    band : float
+        Relative band under the largest ``|error|``.
+
+    Returns
+    -------
+    bool or None
+        True if every sample in the band lies within the window of a
+        reversal, False if none does (or there is no reversal), None
+        (undecided) otherwise.
+
+    Examples
+    --------
+    >>> t = np.arange(0.0, 4.0, 0.5)
+    >>> peak_near_reversal(t, [0, 1, 5, 1, 0, 1, 2, 1], [1.0])
+    True
+    >>> peak_near_reversal(t, [0, 1, 5, 1, 0, 1, 5, 1], [1.0])  # a second peak, far
+    """
+    t, mag = np.asarray(t, dtype=float), np.abs(np.asarray(error, dtype=float))
+    rev = np.asarray([] if reversals is None else reversals, dtype=float)
+    if rev.size == 0 or mag.size == 0:
+        return False
+    top = t[mag >= (1.0 - band) * mag.max()]
+    near = np.min(np.abs(top[:, None] - rev[None, :]), axis=1) <= within
+    return True if near.all() else (False if not near.any() else None)
+
+
+def _undecided_as_nan(flag):
+    return math.nan if flag is None else flag
 
 
 def fault_perturbation(run, model, reading: str = "gain", gain: float = FAULT_GAIN,
@@ -658,10 +713,12 @@ def run_all(out_dir, scenarios=SCENARIOS, workers: int | None = None, save_runs:
     out = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".part", dir=final.parent))
     try:
         scenarios = list(scenarios)
+        # The source as the run starts: a file edited during the run makes the stamp stale.
+        stamp = fingerprint()
         matrix = _run_all_into(out, scenarios, workers, save_runs, progress, tqdm, multiprocessing)
         if [s.key for s in scenarios] == [s.key for s in SCENARIOS]:
             # Last, and only for a complete run: what the book's chapters trust (load_or_run).
-            (out / "fingerprint.txt").write_text(fingerprint() + "\n")
+            (out / "fingerprint.txt").write_text(stamp + "\n")
         _publish(out, final)
     except BaseException:
         shutil.rmtree(out, ignore_errors=True)

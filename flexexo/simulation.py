@@ -24,6 +24,7 @@ import numpy as np
 
 from flexexo import _validation as v
 from flexexo import engine, layouts
+from flexexo.lanes import MAX_ANGLE_BOUND
 from flexexo.controllers import Controller
 from flexexo.disturbances import ActuatorFault, ExternalTorque, Friction
 from flexexo.model import casadi_function, gravity_vector
@@ -179,6 +180,10 @@ def _bounds(bounds) -> tuple:
     if len(vals) != 2 or any(isinstance(b, (bool, np.bool_)) for b in bounds) \
             or not all(b > 0 for b in vals):  # NaN fails b > 0
         raise ValueError(msg + repr(bounds))
+    if vals[0] > MAX_ANGLE_BOUND:
+        raise ValueError(f"bounds: expected an angle bound of at most {MAX_ANGLE_BOUND:g} rad "
+                         f"(where the compiled loop's sine and cosine are accurate), "
+                         f"got {vals[0]!r}")
     return tuple(vals)
 
 
@@ -343,6 +348,7 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
     bounds : (float, float)
         A run whose angles exceed ``bounds[0]`` [rad] or rates ``bounds[1]``
         [rad/s], or goes non-finite, is stopped and reported as diverged.
+        ``bounds[0]`` is at most :data:`flexexo.lanes.MAX_ANGLE_BOUND`.
     method : {"compiled", "python"}
         The CasADi loop over the horizon, or the plain numpy loop (slower,
         same result).

@@ -39,7 +39,10 @@ def cache(tmp_path, monkeypatch):
 
 def _controllers():
     p = fx.Params.paper()
-    return p, {"STSMC": fx.STSMC.paper(model=p), "ISTSMC": fx.ISTSMC.paper(model=p)}
+    # Two structures, hence two libraries (the explicit ISTSMC would share STSMC's: λ is an
+    # input of the explicit law)
+    return p, {"STSMC": fx.STSMC.paper(model=p),
+               "ISTSMC": fx.ISTSMC.paper(model=p, discretization="implicit")}
 
 
 def _run(name, compile=True):

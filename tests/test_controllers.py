@@ -200,3 +200,28 @@ def test_step_rejects_wrong_shapes(paper_params):
         ctrl.step(0.0, np.zeros(4), np.zeros(10))
     with pytest.raises(ValueError, match=r"r: expected shape \(10,\)"):
         ctrl.step(0.0, np.zeros(8), np.zeros(8))
+
+
+def test_one_compiled_loop_serves_every_lambda_of_the_explicit_law(paper_params):
+    """λ and p are run-time inputs of the explicit law: a sweep over λ compiles one loop,
+    and each run's integral state follows z⁺ = z − Ts·k2·⌈s⌋^(1+2λ) of its own λ (computed
+    here in numpy from the recorded s and z)."""
+    from flexexo import simulation
+
+    ref = fx.Reference(fx.Sine(-0.26, 0.5), fx.Sine(0.35, 0.5))
+    lams = (-0.45, -0.3, -0.1)
+    ctrls = [fx.ISTSMC(surface_gains("triple_pole"), 40.0, 200.0, lam, 0.01, paper_params)
+             for lam in lams]
+    assert len({c.structure() for c in ctrls}) == 1
+    simulation._clear_caches()
+    runs = [fx.simulate(paper_params, c, ref, T=1.0) for c in ctrls]
+    assert len(simulation._HORIZONS) == 1
+    for lam, c, res in zip(lams, ctrls, runs):
+        s, z = res.diag[:, 0:2], res.diag[:, 2:4]
+        want = z[:-1] - c.Ts * c.k2 * np.abs(s[:-1]) ** (1 + 2 * lam) * np.sign(s[:-1])
+        np.testing.assert_allclose(z[1:], want, rtol=1e-13, atol=1e-13)
+    assert not np.allclose(runs[0].tau, runs[2].tau)
+    # the implicit laws are still built for their λ
+    imp = [fx.ISTSMC(surface_gains("triple_pole"), 40.0, 200.0, lam, 0.01, paper_params,
+                     discretization="implicit") for lam in lams[:2]]
+    assert imp[0].structure() != imp[1].structure()

@@ -236,9 +236,12 @@ def test_a_law_is_built_from_its_structure_alone():
         if a.structure() == b.structure():
             assert a.law is b.law
             assert a.law.serialize() == type(a)._law_for(a.structure()).serialize()
+    # λ is an input of the explicit law, and shapes the implicit ones (their solver's steps)
     other = fx.ISTSMC.paper(p, lam=-0.2)
-    assert other.structure() != pairs[0][0].structure()
-    assert other.law.serialize() != pairs[0][0].law.serialize()
+    assert other.structure() == pairs[0][0].structure() and other.law is pairs[0][0].law
+    imp = [fx.ISTSMC.paper(p, lam=lam, discretization="implicit") for lam in (-0.4, -0.2)]
+    assert imp[0].structure() != imp[1].structure()
+    assert imp[0].law.serialize() != imp[1].law.serialize()
 
 
 def test_controllers_differing_only_in_gains_share_one_loop_and_differ_in_results():

@@ -248,14 +248,18 @@ def test_the_harness_reports_bad_input(cc, exports, runs, tmp_path):
     assert out.returncode == 3 and "line 3" in out.stderr
     out = replay("\n".join([lines[0], lines[1] + ",1"]) + "\n")
     assert out.returncode == 2 and "line 2" in out.stderr
-    # columns in another order, extra columns, no t: the same torques
+    # columns in another order, extra columns, no t: the same torques as the file as written
+    out = replay(good.read_text())
+    assert out.returncode == 0, out.stderr
+    as_written = np.loadtxt(tmp_path / "out.csv", delimiter=",", skiprows=1)[:, 1:]
+    assert _rel(as_written, run.tau) <= export.REPLAY_TOL
     names = lines[0].split(",")
     order = [names.index(n) for n in names if n.startswith(("qr", "y_"))][::-1]
     body = [",".join(ln.split(",")[i] for i in order) for ln in lines[1:]]
     out = replay("\n".join([",".join(names[i] for i in order), *body]) + "\n")
     assert out.returncode == 0, out.stderr
     tau = np.loadtxt(tmp_path / "out.csv", delimiter=",", skiprows=1)[:, 1:]
-    np.testing.assert_array_equal(tau, run.tau)
+    np.testing.assert_array_equal(tau, as_written)
 
 
 # --------------------------------------------------------------------------- refusals

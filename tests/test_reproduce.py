@@ -193,6 +193,30 @@ def test_number_rule_bands():
     assert claims.judge_zero(0.5) == "reproduced" and claims.judge_zero(28.0) == "not reproduced"
 
 
+def test_a_plateau_cannot_place_the_largest_error():
+    """Which sample of a plateau is largest is a matter of rounding: the event must hold for
+    every sample within PEAK_BAND of the largest, else the run cannot decide it."""
+    t = np.arange(0.0, 20.0, 0.01)
+    rev = np.array([np.pi, 3 * np.pi, 5 * np.pi])
+    bump = lambda c, w: np.exp(-((t - c) / w) ** 2)  # noqa: E731
+    sharp = 0.1 * bump(3 * np.pi + 0.2, 0.05)
+    assert reproduce.peak_near_reversal(t, sharp, rev) is True
+    assert reproduce.peak_near_reversal(t, 0.1 * bump(12.0, 0.05), rev) is False
+    # a broad plateau around 5π + 0.5 s: its top spans both sides of the window's edge
+    flat = 0.1 * bump(5 * np.pi + reproduce.REVERSAL_WINDOW, 0.5)
+    assert reproduce.peak_near_reversal(t, flat, rev) is None
+    # a last-bit change that moves the single largest sample cannot change the answer
+    nudged = flat * (1 + 1e-15 * np.sign(t - 5 * np.pi - reproduce.REVERSAL_WINDOW))
+    assert reproduce.peak_near_reversal(t, nudged, rev) is None
+    assert reproduce.peak_near_reversal(t, sharp, []) is False
+    assert claims.judge_event([True, math.nan]) == "inconclusive"
+    assert claims.judge_event([True, None]) == "inconclusive"
+    assert claims.judge_event([True, True]) == "reproduced"
+    assert claims.judge_event([False, False]) == "not reproduced"
+    how = next(c for c in CLAIMS if c.id == "C4-max-at-reversal").how
+    assert f"{reproduce.PEAK_BAND:.1%}".replace("%", " %") in how
+
+
 def test_equal_values_are_inconclusive():
     """12.8, 12.8, 12.8° cannot order anything."""
     assert judge_order([[(12.8, 12.8), (12.8, 12.8)]]) == "inconclusive"

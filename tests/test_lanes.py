@@ -1,0 +1,148 @@
+"""A batch's plants side by side (:mod:`flexexo.lanes`): the same floats as single runs.
+
+* The package's sine and cosine agree with libm's (numpy's) to two units in the
+  last place for ``|x| ≤ 2¹⁹·π``, and their scalar and vectorized forms give the
+  same float for every argument (the property the lanes rely on).
+* Every statement CasADi writes for the sample graph of each controller kind
+  has a lane form, so no kind falls back to running its plants one by one.
+* A batch on the lanes equals single runs bit for bit: a plant count that does
+  not fill the last group, a run that diverges among others, sensor noise and
+  quantization, decimation, friction, faults and each controller kind.
+* Without the lanes the batch gives the same results; angle bounds beyond
+  the trigonometry's range are refused.
+"""
+import ctypes
+import dataclasses
+
+import numpy as np
+import pytest
+
+import flexexo as fx
+from flexexo import _compile, engine, lanes, simulation
+
+pytestmark = pytest.mark.skipif(_compile.find_compiler() is None, reason="no C compiler")
+
+FIELDS = ("t", "x", "y", "tau", "tau_applied", "ref", "diag")
+
+
+@pytest.fixture(scope="module")
+def trig():
+    path = _compile.compile_c_source(lanes.TRIG_C, "flexexo_trig", flags=_compile.VECTOR_CFLAGS)
+    assert path is not None, "the sine and cosine did not compile"
+    fn = ctypes.CDLL(str(path)).flexexo_trig
+    fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong, ctypes.c_int, ctypes.c_int]
+
+    def evaluate(x, which, vector):
+        x = np.ascontiguousarray(x, dtype=float)
+        y = np.empty_like(x)
+        fn(x.ctypes.data, y.ctypes.data, len(x), which, vector)
+        return y
+    return evaluate
+
+
+def _arguments():
+    rng = np.random.default_rng(2023)
+    top = 2**19 * np.pi
+    return np.concatenate([
+        rng.uniform(-64.0, 64.0, 1_000_000), rng.uniform(-top, top, 1_000_000),
+        np.arange(-4096, 4097) * (np.pi / 4),              # quadrant edges
+        np.nextafter(np.arange(-64, 65) * (np.pi / 2), np.inf),
+        [0.0, -0.0, 5e-324, 1e-300, 1e-8, top]])
+
+
+@pytest.mark.parametrize("which, ref", [(0, np.sin), (1, np.cos)], ids=["sin", "cos"])
+def test_trig_within_two_ulp_of_libm(trig, which, ref):
+    x = _arguments()
+    got, want = trig(x, which, 0), ref(x)
+    ulps = np.abs(got - want) / np.spacing(np.abs(want))
+    assert ulps.max() <= 2.0, f"{ulps.max()} ulp at x = {x[np.argmax(ulps)]!r}"
+    assert np.mean(got == want) > 0.7  # mostly the same float as libm, not merely close
+
+
+@pytest.mark.parametrize("which", [0, 1], ids=["sin", "cos"])
+def test_trig_scalar_and_vector_forms_agree_bit_for_bit(trig, which):
+    x = np.concatenate([_arguments(), [np.inf, -np.inf, np.nan]])
+    np.testing.assert_array_equal(trig(x, which, 0), trig(x, which, 1))
+
+
+def test_trig_of_non_finite_is_nan(trig):
+    for which in (0, 1):
+        assert np.isnan(trig([np.inf, -np.inf, np.nan], which, 1)).all()
+
+
+def _kinds(p):
+    return {"PID": fx.PID.paper(), "STSMC": fx.STSMC.paper(p), "ISTSMC": fx.ISTSMC.paper(p),
+            "ISTSMC-implicit": fx.ISTSMC.paper(p, discretization="implicit")}
+
+
+@pytest.mark.parametrize("kind", ["PID", "STSMC", "ISTSMC", "ISTSMC-implicit"])
+def test_every_controller_kind_has_a_lane_form(kind):
+    p = fx.Params.paper()
+    ctrl = _kinds(p)[kind]
+    sensor = fx.Sensor(velocity="difference")
+    h = simulation._horizon(ctrl, ctrl.Ts, 5, True, True, sensor.estimator())
+    lanes.lane_source(engine._casadi_source(engine._flattened(h.sample)))  # raises if not
+    assert h.lanes() is not None
+
+
+def _plants(p, m, seed=7):
+    rng = np.random.default_rng(seed)
+    return [dataclasses.replace(p, m2=p.m2 * f, K1=p.K1 * g, m1=p.m1 * h)
+            for f, g, h in rng.uniform(0.9, 1.1, (m, 3))]
+
+
+def _assert_batch_is_single(plants, ctrl, ref, T, **kw):
+    batch = fx.simulate_batch(plants, ctrl, ref, T, workers=2, **kw)
+    for i, (plant, res) in enumerate(zip(plants, batch)):
+        single = fx.simulate(plant, ctrl, ref, T, **kw)
+        assert (res.status, res.message) == (single.status, single.message), i
+        for k in FIELDS:
+            np.testing.assert_array_equal(getattr(res, k), getattr(single, k), err_msg=f"{k}, plant {i}")
+    return batch
+
+
+SINES = fx.Reference(fx.Sine(-0.26, 0.5), fx.Sine(0.35, 0.5))
+
+
+def test_batch_on_lanes_equals_single_runs_with_a_diverging_plant():
+    p = fx.Params.paper()
+    plants = _plants(p, 11)  # one full group of eight and three in the last
+    plants[5] = dataclasses.replace(p, m2=p.m2 * 3.0)  # Table 2's gains lose this arm
+    batch = _assert_batch_is_single(plants, fx.ISTSMC.paper(p), SINES, 3.0)
+    statuses = [r.status for r in batch]
+    assert statuses[5] == "diverged" and statuses.count("ok") == 10
+
+
+@pytest.mark.parametrize("kind", ["PID", "STSMC", "ISTSMC-implicit"])
+def test_batch_on_lanes_equals_single_runs_under_noise_friction_and_faults(kind):
+    p = fx.Params.paper()
+    sensor = fx.Sensor(counts_per_rev=16384, noise_std=2e-4, velocity="difference",
+                       zero_offset=True, seed=5)
+    kw = dict(sensor=sensor, friction=fx.Friction(Fc=0.05, Fs=0.08, Fv=0.01), tau_max=30.0,
+              disturbances=[fx.ActuatorFault(t=0.5, gain=(0.7, 1.2)),
+                            fx.ExternalTorque(0.2, 0.6, (0.5, -0.3, 0.0, 0.0))],
+              record_every=3)
+    _assert_batch_is_single(_plants(p, 9), _kinds(p)[kind], SINES, 1.0, **kw)
+
+
+def test_batch_without_lanes_gives_the_same_results(monkeypatch):
+    p = fx.Params.paper()
+    plants, ctrl = _plants(p, 9), fx.STSMC.paper(p)
+    on_lanes = fx.simulate_batch(plants, ctrl, SINES, 1.0, workers=1)
+    monkeypatch.setattr(engine.Horizon, "lanes", lambda self: None)
+    alone = fx.simulate_batch(plants, ctrl, SINES, 1.0, workers=1)
+    for a, b in zip(on_lanes, alone):
+        for k in FIELDS:
+            np.testing.assert_array_equal(getattr(a, k), getattr(b, k), err_msg=k)
+
+
+def test_lane_form_refuses_an_unknown_statement():
+    src = "static int casadi_f0(const casadi_real** arg, casadi_real** res) {\n  w[0]=1.;\n  return 0;\n}"
+    with pytest.raises(ValueError, match="no lane form for the statement 'w\\[0\\]=1.;'"):
+        lanes.lane_source(src)
+
+
+def test_angle_bound_beyond_the_trigonometry_is_refused():
+    p = fx.Params.paper()
+    with pytest.raises(ValueError, match=r"bounds: expected an angle bound of at most 1e\+06 rad"):
+        fx.simulate(p, fx.PID.paper(), SINES, 0.1, bounds=(2e6, 500.0))
