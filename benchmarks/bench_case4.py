@@ -15,7 +15,9 @@ process:
 * scipy's DOP853 between samples (zero-order hold, rtol 1e-12);
 * python-control's discrete interconnection (skipped with a message when
   python-control is missing);
-* ``simulate_batch`` of perturbed plants on both cores, returning a summary.
+* ``simulate_batch`` of perturbed plants on both cores, returning a summary,
+  and in this process alone (its plants run eight at a time on the vector
+  lanes; its runs must equal single runs bit for bit).
 
 It prints each time, each ratio, each contender's agreement with flexexo,
 and the scaling of flexexo's warm time in T, in substeps and in batch size.
@@ -277,6 +279,13 @@ def measure(quick: bool) -> dict:
     fx.simulate_batch(plants, ctrl, ref, T, workers=CORES, summary=last)
     m["t_batch"] = time.perf_counter() - t0
     m["batch_rate"] = m["batch_n"] / m["t_batch"] / CORES
+    # One core, no worker processes: the lanes' own rate, against the C reference's runs/s.
+    one = plants[: max(CORES, m["batch_n"] // 4)]
+    t0 = time.perf_counter()
+    firsts = fx.simulate_batch(one, ctrl, ref, T, workers=1, summary=last)
+    m["batch_rate_1"] = len(one) / (time.perf_counter() - t0)
+    # a batch's runs are its plants' single runs, bit for bit
+    m["batch_same"] = all(firsts[i] == last(fx.simulate(one[i], ctrl, ref, T)) for i in range(3))
 
     scaling = []
     if not quick:
@@ -334,11 +343,16 @@ def main(argv=None) -> int:
               f"{m['t_control'] / t_fx:8.0f}x flexexo")
     print(f"batch of {m['batch_n']} runs, {CORES} cores : {m['t_batch']:9.2f} s   "
           f"{m['batch_rate']:.0f} runs/s per core (target >= {TARGET_BATCH_RATE:g})")
+    print(f"batch in this process      : {m['batch_rate_1']:9.0f} runs/s, "
+          f"{m['batch_rate_1'] * m['t_c']:.1f}x the C reference's {1 / m['t_c']:.0f} runs/s; "
+          f"its runs {'equal' if m['batch_same'] else 'DIFFER FROM'} single runs bit for bit")
     for what, value, secs in m["scaling"]:
         print(f"scaling: {what} = {value:g}: {_ms(secs)}")
     for name, d in m["diff"].items():
         print(f"agreement: max |q_flexexo - q_{name}| = {d:.2e} rad (tolerance {AGREE_TOL:g})")
     bad = [n for n, d in m["diff"].items() if not d <= AGREE_TOL]  # NaN disagrees too
+    if not m["batch_same"]:
+        bad.append("simulate_batch (against single runs, bit for bit)")
     if bad:
         print(f"FAILED: {', '.join(bad)} disagree(s) with flexexo by more than {AGREE_TOL:g} rad",
               file=sys.stderr)

@@ -48,7 +48,8 @@ def _measurements(**changes):
     m = {"T": 20.0, "samples": 2000, "t_fx": 1e-3, "t_c": 1e-3, "t_first": 1e-3,
          "t_fx_same_T": 1e-3, "t_py": 0.2, "t_scipy": 0.3, "t_control": None,
          "diff": {"C reference": 0.0, "scipy DOP853": 0.0}, "batch_n": 2000,
-         "t_batch": 2000 / (2 * bench.CORES * bench.TARGET_BATCH_RATE), "scaling": []}
+         "t_batch": 2000 / (2 * bench.CORES * bench.TARGET_BATCH_RATE), "scaling": [],
+         "batch_rate_1": 2 * bench.TARGET_BATCH_RATE, "batch_same": True}
     m["batch_rate"] = m["batch_n"] / m["t_batch"] / bench.CORES
     m.update(changes)
     if "t_batch" in changes:
@@ -75,5 +76,6 @@ def test_exit_status_follows_targets(monkeypatch, capsys):
     for argv in ([], ["--quick"]):
         for bad in (10 * bench.AGREE_TOL, float("nan")):
             assert run(argv, diff={"C reference": 0.0, "scipy DOP853": bad})[0] == 2
+        assert run(argv, batch_same=False)[0] == 2  # a batch that is not its single runs
     code, out = run(["--quick"], t_batch=1e9)  # quick: speed is not judged
     assert code == 0 and "targets met" not in out and "targets NOT met" not in out
