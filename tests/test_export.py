@@ -312,6 +312,37 @@ def test_replay_python_checks_its_inputs(paper_params):
         export.replay_python(fx.PID.paper(), np.zeros((3, 8)), np.zeros((2, 10)))
 
 
+# --------------------------------------------------------------------------- step time
+
+def test_time_step_times_the_step_of_each_export(cc, runs, exports, tmp_path, assumptions):
+    """Every controller is timed on recorded inputs, compiled constants or a struct; no
+    timing is judged beyond 'positive, and under the 1 ms of a 1 kHz loop' (the benchmark
+    judges the target)."""
+    run = runs["case4"]["ISTSMC"]
+    struct = export.export_c(assumptions.controllers()["STSMC"], tmp_path / "s", name="sts",
+                             params="struct")
+    for exp in (*exports.values(), struct):
+        mean, worst = export.time_step(exp, run.y, run.ref, repeats=2, cc=cc)
+        assert 0.0 < mean <= worst < 1e-3, (exp.name, mean, worst)
+    assert sorted(p.name for p in struct.folder.iterdir()) == ["README.md", "main.c", "sts.c",
+                                                                "sts.h"]  # nothing left behind
+
+
+def test_time_step_refuses_bad_input(exports, runs):
+    exp, run = exports["PID"], runs["case4"]["ISTSMC"]
+    for y, ref in ((run.y[:, :7], run.ref), (run.y, run.ref[:-1]), (run.y[:0], run.ref[:0]),
+                   (run.y[0], run.ref[0])):
+        with pytest.raises(ValueError, match=r"^y, ref: expected 2-D arrays of one or more rows"):
+            export.time_step(exp, y, ref)
+    bad = run.y.copy()
+    bad[3, 0] = np.nan
+    with pytest.raises(ValueError, match=r"^y, ref: expected finite values"):
+        export.time_step(exp, bad, run.ref)
+    for repeats in (0, 1.5, True):
+        with pytest.raises(ValueError, match=r"^repeats: expected an integer >= 1"):
+            export.time_step(exp, run.y, run.ref, repeats=repeats)
+
+
 # --------------------------------------------------------------------------- command line
 
 def _cli(*args, cwd):
