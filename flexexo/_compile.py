@@ -30,7 +30,9 @@ from pathlib import Path
 
 #: -ffp-contract=off: no fused multiply-adds, so that compiled code gives the same floats as
 #: CasADi's virtual machine on every CPU (fusing would change the last bits where FMA exists).
-CFLAGS = ("-O2", "-ffp-contract=off", "-fPIC", "-shared")
+#: -fno-semantic-interposition: CasADi's helpers (casadi_sq, …) have external linkage, and in
+#: a shared library the compiler would otherwise call them through the PLT instead of inlining.
+CFLAGS = ("-O2", "-ffp-contract=off", "-fno-semantic-interposition", "-fPIC", "-shared")
 LIBS = ("-lm",)
 #: Added for code meant to be vectorized (the batch's lanes): the CPU's own vector width.
 #: Such a library runs only on CPUs like this one, so the key names the CPU's target flags.
