@@ -32,7 +32,7 @@ __all__ = ["spow", "vector_field", "V", "P1", "P2", "H", "dV_dgamma2", "Vdot", "
            "convergence_time_bound", "convergence_time", "ultimate_bounds", "balance_scaling",
            "quasi_static_rate", "ProofStep", "StepCheck", "PROOF_STEPS", "proof_points",
            "proof_step_sides", "proof_step_margin", "check_proof_step", "eps1_min", "eps23_min",
-           "proof_gain_condition", "proof_k1_min", "moreno_osorio_condition", "seeber_horn_condition", "sta_lmi_boundary",
+           "proof_gain_condition", "proof_k1_min", "moreno_osorio_condition", "sta_lmi_boundary",
            "sta_lmi_certificate", "sta_lmi_boundary_numeric", "STA_PERTURBATIONS", "sta_half_turn",
            "sta_worst_case_boundary", "sta_worst_case_run"]
 
@@ -1481,33 +1481,6 @@ def moreno_osorio_condition(k1, k2, L, delta1=0.0):
     with np.errstate(divide="ignore", invalid="ignore"):
         bound = k1 * (5 * d1 * k1 + 6 * L + 4 * (d1 + L / k1) ** 2) / (2 * (k1 - 2 * d1))
     return (k1 > 2 * d1) & (k2 > bound)
-
-
-def seeber_horn_condition(k1, k2, L):
-    """The sufficient condition ``k2 > L``, ``k1 > √(k2 + L)``, as secondary sources report it.
-
-    Reported for Seeber and Horn, *Stability proof for a well-established super-twisting
-    parameter setting* (Automatica 84, 2017), whose text was not reachable here: two notes in
-    public repositories give this form (one for that paper's theorem, one as the
-    continuous-time counterpart of the conditions of Seeber and Andritsch, Automatica 173,
-    2025, Eq. (15)). It is used as reported and checked against the exact worst case
-    (:func:`sta_half_turn`), which any valid sufficient condition must lie inside; Levant's
-    setting ``k1 = 1.5√L``, ``k2 = 1.1L`` satisfies it, as that paper's title requires.
-
-    Parameters
-    ----------
-    k1, k2 : float or array_like
-        Gains of the super-twisting algorithm, positive.
-    L : float or array_like
-        Bound on ``|ϱ| = |φ̇|``, non-negative.
-
-    Returns
-    -------
-    numpy.ndarray of bool
-        Broadcast shape of the arguments.
-    """
-    k1, k2, L = _gains(k1, k2, L)
-    return (k2 > L) & (k1 > np.sqrt(k2 + L))
 
 
 def sta_lmi_boundary(k1, L):

@@ -386,18 +386,16 @@ def test_the_cited_conditions_lie_inside_the_exact_worst_case_region(rng):
     q = np.array([L.sta_half_turn(x, y, 1.0) for x, y in zip(a, b)])
     lmi = b > L.sta_lmi_boundary(a, 1.0)
     mo = L.moreno_osorio_condition(a, b, 1.0)
-    sh = L.seeber_horn_condition(a, b, 1.0)
-    assert mo.sum() > 50 and sh.sum() > 20 and lmi.sum() > 100
+    assert mo.sum() > 50 and lmi.sum() > 100
     assert np.all(lmi[mo])                           # the quoted condition implies the LMI
-    for cond in (mo, sh, lmi):
+    for cond in (mo, lmi):
         assert np.all(q[cond] < 1)
     assert np.any(q[~lmi] < 1)                       # the LMI is conservative where k1 < 2√L
 
 
-def test_levant_setting_is_proven_by_seeber_horn_not_by_the_lmi_or_moreno_osorio():
+def test_levant_setting_is_stable_but_not_proven_by_the_lmi_or_moreno_osorio():
     Lv = 10.0
     k1, k2 = 1.5 * math.sqrt(Lv), 1.1 * Lv
-    assert L.seeber_horn_condition(k1, k2, Lv)
     assert k2 < float(L.sta_lmi_boundary(k1, Lv)) and not L.moreno_osorio_condition(k1, k2, Lv)
     assert L.sta_half_turn(k1, k2, Lv) < 1
 
