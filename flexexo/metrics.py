@@ -198,13 +198,13 @@ def settling_time(t, y, target: float, band: float = 0.02, y0: float | None = No
     ------
     ValueError
         If ``t_start`` lies after the last sample; if ``target``, ``y0`` or
-        ``t_start`` is not a finite real number, ``band`` is not positive, or
+        ``t_start`` is not a finite real number, ``target`` equals ``y0`` (no
+        step, so no band), ``band`` is not positive, or
         ``t``, ``y`` are not finite 1-D arrays of one shape with increasing
         ``t``.
     """
     t, y = _series(t, y)
-    target = v.finite(target, "target")
-    y0 = v.finite_or(y0, "y0", float(y[0]))
+    target, y0 = _step(y, target, y0)  # no step, no band: refused
     t_start = _start(t, t_start, "t_start")
     tol = v.positive(band, "band") * abs(target - y0)
     return _stays_within(t, np.abs(y - target), tol, t_start) - t_start
@@ -272,11 +272,15 @@ def steady_state_error(t, error, window: float) -> float:
     Raises
     ------
     ValueError
-        If ``window`` is not positive, or ``t``, ``error`` are not finite 1-D
-        arrays of one shape with increasing ``t``.
+        If ``window`` is not positive or is longer than the record, or ``t``,
+        ``error`` are not finite 1-D arrays of one shape with increasing ``t``.
     """
     t, e = _series(t, error, "error")
-    mask = t >= t[-1] - v.positive(window, "window") - _SLACK
+    window = v.positive(window, "window")
+    if window > t[-1] - t[0] + _SLACK:
+        raise ValueError(f"window: expected at most the record's length {t[-1] - t[0]} s, "
+                         f"got {window}")
+    mask = t >= t[-1] - window - _SLACK
     return float(np.mean(np.abs(e[mask])))
 
 

@@ -214,3 +214,21 @@ def test_array_given_as_a_string_names_the_argument():
         metrics.rmse("0 1 2", [0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match=r"^t: expected finite values"):
         metrics.rmse([0.0, np.nan, 2.0], [0.0, 0.0, 0.0])
+
+
+def test_settling_time_refuses_a_step_of_zero_size():
+    """A band of band·|target − y0| is empty when target = y0: refused, like overshoot."""
+    t = np.linspace(0.0, 1.0, 11)
+    with pytest.raises(ValueError, match=r"target: expected a value different from y0 = 0.0"):
+        metrics.settling_time(t, np.zeros_like(t), 0.0)
+    with pytest.raises(ValueError, match=r"target: expected a value different from y0 = 0.5"):
+        metrics.settling_time(t, np.full_like(t, 0.5), 0.5, y0=0.5)
+
+
+def test_steady_state_error_refuses_a_window_longer_than_the_record():
+    t = np.linspace(0.0, 2.0, 21)
+    e = np.where(t < 1.0, 1.0, 0.0)
+    assert metrics.steady_state_error(t, e, 0.5) == 0.0
+    assert metrics.steady_state_error(t, e, 2.0) == pytest.approx(10 / 21)  # the whole record
+    with pytest.raises(ValueError, match=r"window: expected at most the record's length 2.0 s, got 3.0"):
+        metrics.steady_state_error(t, e, 3.0)

@@ -356,7 +356,7 @@ ENTRIES = [
     Entry("time_to_track", metrics.time_to_track, dict(t=METRIC_T, error=METRIC_Y,
                                                        tol=Num(0.01, 1.0)), not_nan_float),
     Entry("steady_state_error", metrics.steady_state_error,
-          dict(t=METRIC_T, error=METRIC_Y, window=Num(0.01, 1.0)), finite(())),
+          dict(t=METRIC_T, error=METRIC_Y, window=Num(0.01, 0.19)), finite(())),  # <= the record
     Entry("rmse", metrics.rmse, dict(t=METRIC_T, error=METRIC_Y,
                                      t0=Num(-1.0, 0.0, optional=True)), finite(())),
     Entry("max_abs", metrics.max_abs, dict(t=METRIC_T, error=METRIC_Y,
