@@ -185,3 +185,18 @@ def test_key_covers_flags_and_compiler_version(monkeypatch, tmp_path):
     monkeypatch.undo()
     monkeypatch.setattr(_compile, "CFLAGS", (*_compile.CFLAGS, "-march=native"))
     assert _compile.library_path("int f;", "x", cc, tmp_path) != base
+
+
+def test_a_vectorized_library_is_keyed_by_what_native_means_here(tmp_path, monkeypatch):
+    """A library built with -march=native runs only on CPUs like the one that built it: its
+    key names that CPU's target flags, so a cache folder shared across machines never hands
+    one CPU's library to another."""
+    cc = _compile.find_compiler()
+    src = "int f(void) { return 1; }\n"
+    plain = _compile.library_path(src, "x", cc, tmp_path)
+    vec = _compile.library_path(src, "x", cc, tmp_path, _compile.VECTOR_CFLAGS)
+    assert plain != vec
+    assert _compile.native_target(cc)  # the compiler says what -march=native means
+    monkeypatch.setattr(_compile, "native_target", lambda cc: "-march=another-cpu")
+    assert _compile.library_path(src, "x", cc, tmp_path, _compile.VECTOR_CFLAGS) != vec
+    assert _compile.library_path(src, "x", cc, tmp_path) == plain  # others do not depend on it
