@@ -30,7 +30,8 @@ from flexexo.simulation import ActuatorFault, ExternalTorque, simulate
 __all__ = ["SCHEMA", "CASES", "Matrix", "run_case", "case_numbers", "run_scenario", "run_all",
            "load_or_run", "fingerprint", "fault_perturbation", "OUTPUT_ENTRIES", "judge_all", "write_snapshot", "md_cell", "plausibility", "T_STEP", "T_FAULT", "T_SINE",
            "FAULT_TIME", "FAULT_GAIN", "CASE3_LAMBDAS", "TS_SWEEP", "STEADY", "CASE3_WINDOW",
-           "RMSE_WINDOW", "SPEED_LIMIT", "WINDUP_LIMIT", "TRACKS_FRACTION"]
+           "RMSE_WINDOW", "SPEED_LIMIT", "WINDUP_LIMIT", "TRACKS_FRACTION", "peak_near_reversal",
+           "REVERSAL_FROM", "PEAK_BAND", "REVERSAL_WINDOW"]
 
 #: Version of the layout of ``matrix.json``; later columns (discretizations,
 #: tuned gains, studies) add scenarios without changing it.
@@ -58,7 +59,7 @@ RMSE_WINDOW = (2.0, 20.0)
 CASE3_WINDOW = (5.0, 20.0)
 #: Where Case 4's largest error is looked for [s]: after the start-up transient.
 REVERSAL_FROM = 5.0
-#: Relative band under Case 4's largest |e1|: every sample inside it counts as "the largest",
+#: Relative band under Case 4's largest ``|e1|``: every sample inside it counts as "the largest",
 #: since where the error has a plateau, which sample is largest is a matter of rounding.
 PEAK_BAND = 1e-3
 #: How near a reversal the largest error must lie [s].
