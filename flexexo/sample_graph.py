@@ -2,13 +2,17 @@
 
 A digital controller runs at its sample time ``Ts`` and holds its torque
 between samples (zero-order hold); between samples the plant, Eq. (3) with
-optional motor friction and external torques, is integrated by classical
-Runge–Kutta with ``substeps`` steps per sample. The controller sees only what
+optional motor friction and external torques, is integrated with ``substeps``
+fixed steps per sample of classical Runge–Kutta or, on request, of Cooper and
+Verner's eighth-order Runge–Kutta method (:data:`INTEGRATORS`).
+The controller sees only what
 the sensors give: sampled encoder angles, optionally quantized and noisy, and
 velocities either exact or estimated. The vectors the graph reads and writes
 follow :mod:`flexexo.layouts`.
 """
 from __future__ import annotations
+
+import math
 
 import casadi as ca
 import numpy as np
@@ -21,7 +25,8 @@ from flexexo.model import casadi_function
 from flexexo.params import Params
 from flexexo.sensors import Sensor
 
-__all__ = ["DEFAULT_SUBSTEPS", "UNROLL_MAX", "zoh_step", "integrate_zoh"]
+__all__ = ["INTEGRATORS", "DEFAULT_INTEGRATOR", "INTEGRATOR_SUBSTEPS", "DEFAULT_SUBSTEPS",
+           "UNROLL_MAX", "zoh_step", "integrate_zoh"]
 
 
 # --------------------------------------------------------------------------
@@ -30,11 +35,38 @@ __all__ = ["DEFAULT_SUBSTEPS", "UNROLL_MAX", "zoh_step", "integrate_zoh"]
 
 N_P = layouts.N_PLANT
 
-#: Runge–Kutta steps per sample when ``substeps`` is not given: enough that
-#: halving the step changes the state by less than 1e-8 rad over a 5 s run
-#: (measured in the test suite). Friction's smoothed sign makes the motor
-#: dynamics stiffer near zero speed, so runs with friction take more.
-DEFAULT_SUBSTEPS = {"smooth": 5, "friction": 80}
+#: The fixed-step integrators between samples, by name: ``"rk4"``, classical
+#: Runge–Kutta (order 4, four evaluations of the plant per step), and ``"rk8"``,
+#: Cooper and Verner's eighth-order method (eleven evaluations per step;
+#: G. J. Cooper and J. H. Verner, SIAM J. Numer. Anal. 9(3), 389–405, 1972).
+INTEGRATORS = ("rk4", "rk8")
+
+#: The integrator when none is named, without and with friction: classical
+#: Runge–Kutta. Friction's smoothed sign, ``tanh(θ̇/eps)``, has poles at
+#: ``θ̇ = ±iπ·eps/2``: while a motor's rate passes through zero, the state
+#: changes on a time scale of ``π·eps/(2|θ̈|)``, a few milliseconds on the
+#: book's runs, and every fixed step must resolve it. That is a matter of
+#: accuracy, not of stability (the friction's slope ``Fs/eps`` over the motor
+#: inertia times the step stays well inside RK4's stability region), so a
+#: higher order pays and an implicit friction does not: ``"rk8"`` reaches the
+#: accuracy of the 80 classical steps with 9, under a third of the plant
+#: evaluations and well under half a compiled run's time
+#: (``benchmarks/bench_friction.py``). It is not the default with friction
+#: because of what it costs to build: unrolled, its loop is small enough that
+#: :mod:`flexexo.engine` flattens it into one C function (the 80 classical
+#: steps are not), which takes seconds to compile for a single run and minutes
+#: in a batch's vectorized form.
+DEFAULT_INTEGRATOR = {"smooth": "rk4", "friction": "rk4"}
+
+#: Steps per sample when ``substeps`` is not given, by integrator, without and
+#: with friction: enough that halving the step changes the state by less than
+#: 1e-8 over a 5 s run (measured in the test suite). With friction, 9
+#: eighth-order steps are also at least as accurate as the 80 classical ones.
+INTEGRATOR_SUBSTEPS = {"rk4": {"smooth": 5, "friction": 80}, "rk8": {"smooth": 1, "friction": 9}}
+
+#: Steps per sample of the default integrator (:data:`DEFAULT_INTEGRATOR`), without and with friction.
+DEFAULT_SUBSTEPS = {case: INTEGRATOR_SUBSTEPS[DEFAULT_INTEGRATOR[case]][case]
+                    for case in ("smooth", "friction")}
 
 
 def _rk4(f, x, h, n):
@@ -47,6 +79,69 @@ def _rk4(f, x, h, n):
     return x
 
 
+def _cooper_verner():
+    """Cooper and Verner's 11-stage eighth-order tableau ``(A, b)``, rows of ``A`` below the diagonal."""
+    r = math.sqrt(21.0)
+    A = ((),
+         (1 / 2,),
+         (1 / 4, 1 / 4),
+         (1 / 7, -(7 + 3 * r) / 98, (21 + 5 * r) / 49),
+         ((11 + r) / 84, 0.0, (18 + 4 * r) / 63, (21 - r) / 252),
+         ((5 + r) / 48, 0.0, (9 + r) / 36, (-231 + 14 * r) / 360, (63 - 7 * r) / 80),
+         ((10 - r) / 42, 0.0, (-432 + 92 * r) / 315, (633 - 145 * r) / 90, (-504 + 115 * r) / 70,
+          (63 - 13 * r) / 35),
+         (1 / 14, 0.0, 0.0, 0.0, (14 - 3 * r) / 126, (13 - 3 * r) / 63, 1 / 9),
+         (1 / 32, 0.0, 0.0, 0.0, (91 - 21 * r) / 576, 11 / 72, -(385 + 75 * r) / 1152,
+          (63 + 13 * r) / 128),
+         (1 / 14, 0.0, 0.0, 0.0, 1 / 9, -(733 + 147 * r) / 2205, (515 + 111 * r) / 504,
+          -(51 + 11 * r) / 56, (132 + 28 * r) / 245),
+         (0.0, 0.0, 0.0, 0.0, (-42 + 7 * r) / 18, (-18 + 28 * r) / 45, -(273 + 53 * r) / 72,
+          (301 + 53 * r) / 72, (28 - 28 * r) / 45, (49 - 7 * r) / 18))
+    b = (1 / 20, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 49 / 180, 16 / 45, 49 / 180, 1 / 20)
+    return A, b
+
+
+_RK8_A, _RK8_B = _cooper_verner()
+
+
+def _combination(coeffs, ks):
+    """``Σ c·k`` over the nonzero coefficients, in order (numpy arrays or CasADi expressions)."""
+    out = None
+    for c, k in zip(coeffs, ks):
+        if c != 0.0:
+            out = c * k if out is None else out + c * k
+    return out
+
+
+def _rk8(f, x, h, n):
+    for _ in range(n):
+        ks = [f(x)]
+        for row in _RK8_A[1:]:
+            ks.append(f(x + h * _combination(row, ks)))
+        x = x + h * _combination(_RK8_B, ks)
+    return x
+
+
+#: One fixed step of each integrator, ``step(f, x, h, n)``, and its plant evaluations per step.
+_STEPS = {"rk4": (_rk4, 4), "rk8": (_rk8, len(_RK8_B))}
+
+
+def _integrator(integrator, with_friction: bool) -> str:
+    """The integrator's name: ``integrator`` checked, or the default for the case if None."""
+    if integrator is None:
+        return DEFAULT_INTEGRATOR["friction" if with_friction else "smooth"]
+    return v.choice(integrator, "integrator", set(INTEGRATORS))
+
+
+def _substeps(substeps, with_friction: bool, integrator: str) -> int:
+    """``substeps`` checked, or the default of ``integrator`` (a name) for the case if None."""
+    if substeps is None:
+        return INTEGRATOR_SUBSTEPS[integrator]["friction" if with_friction else "smooth"]
+    if not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        raise ValueError(f"substeps: expected a positive integer, got {substeps!r}")
+    return int(substeps)
+
+
 def _quantize(a, res, xp):
     if xp is np:
         return np.where(res > 0, res * np.floor(a / np.where(res > 0, res, 1.0) + 0.5), a)
@@ -54,15 +149,20 @@ def _quantize(a, res, xp):
     return ca.if_else(res > 0, res * ca.floor(a / safe + 0.5), a)
 
 
-#: Up to this many substeps the Runge–Kutta steps are unrolled into one
+#: Up to this many classical Runge–Kutta substeps (``4 * UNROLL_MAX`` plant
+#: evaluations, whatever the integrator) the steps are unrolled into one
 #: expression graph (fastest); beyond, one step is looped, so that generated
 #: code and compile time do not grow with ``substeps``.
 UNROLL_MAX = 10
 
 
+def _unrolled(substeps: int, integrator: str) -> bool:
+    return substeps * _STEPS[integrator][1] <= 4 * UNROLL_MAX
+
+
 def _substep_function(Ts: float, substeps: int, with_friction: bool,
-                      unroll: int = 1) -> ca.Function:
-    """``unroll`` Runge–Kutta steps of ``Ts / substeps`` of the plant under a held torque."""
+                      unroll: int = 1, integrator: str = "rk4") -> ca.Function:
+    """``unroll`` steps of ``Ts / substeps`` of ``integrator`` (a name) of the plant under a held torque."""
     x, tau, w = ca.SX.sym("x", 8), ca.SX.sym("tau", 2), ca.SX.sym("w", 4)
     p, fr = ca.SX.sym("p", N_P), ca.SX.sym("fric", 10)
     plant = casadi_function("plant_rhs")
@@ -73,21 +173,26 @@ def _substep_function(Ts: float, substeps: int, with_friction: bool,
         tf = ca.vertcat(Friction.torque(xs[6], fr[0:5], ca), Friction.torque(xs[7], fr[5:10], ca))
         return plant(xs, tau, w - ca.vertcat(0, 0, tf), p)
 
-    return ca.Function("substep", [x, tau, w, p, fr], [_rk4(f, x, Ts / substeps, unroll)])
+    step = _STEPS[integrator][0]
+    return ca.Function("substep", [x, tau, w, p, fr], [step(f, x, Ts / substeps, unroll)])
 
 
-def zoh_step(Ts: float, substeps: int = DEFAULT_SUBSTEPS["smooth"],
-             friction: bool = False) -> ca.Function:
+def zoh_step(Ts: float, substeps: int | None = None, friction: bool = False,
+             integrator: str | None = None) -> ca.Function:
     """One sample of the plant under a held torque, integrated as :func:`~flexexo.simulation.simulate` does.
 
     Parameters
     ----------
     Ts : float
         Sample time [s].
-    substeps : int
-        Classical Runge–Kutta steps per sample.
+    substeps : int, optional
+        Steps of ``integrator`` per sample; by default
+        :data:`INTEGRATOR_SUBSTEPS` of the integrator, without or with friction.
     friction : bool
         Include the motor friction model (its coefficients are an input).
+    integrator : {"rk4", "rk8"}, optional
+        Classical Runge–Kutta or Cooper and Verner's eighth-order method; by
+        default :data:`DEFAULT_INTEGRATOR` (``"rk4"``).
 
     Returns
     -------
@@ -99,23 +204,27 @@ def zoh_step(Ts: float, substeps: int = DEFAULT_SUBSTEPS["smooth"],
         ``friction``).
     """
     Ts = v.positive(Ts, "Ts")
-    if not isinstance(substeps, (int, np.integer)) or substeps < 1:
-        raise ValueError(f"substeps: expected a positive integer, got {substeps!r}")
-    return _substep_function(Ts, int(substeps), bool(friction), int(substeps))
+    integrator = _integrator(integrator, bool(friction))
+    substeps = _substeps(substeps, bool(friction), integrator)
+    return _substep_function(Ts, substeps, bool(friction), substeps, integrator)
 
 
 def _sample_function(controller: Controller, Ts: float, substeps: int,
-                     with_friction: bool = True, estimator=None) -> ca.Function:
+                     with_friction: bool = True, estimator=None,
+                     integrator: str | None = None) -> ca.Function:
     """``sample(xa, u, P) -> (xa_next, rec)`` for one controller period.
 
     The vectors follow :mod:`flexexo.layouts`: ``xa`` is
     :func:`~flexexo.layouts.augmented`, ``u`` a row of
     :data:`~flexexo.layouts.INPUT`, ``P`` :func:`~flexexo.layouts.settings`
     and ``rec`` a row of :data:`~flexexo.layouts.RECORD`, which describes the
-    sample's start.
-    The Runge–Kutta substeps are a loop over one step Function (``mapaccum``),
-    so the generated code does not grow with ``substeps``.
+    sample's start. ``integrator`` is a name of :data:`INTEGRATORS`, or None
+    for the default of the case (:data:`DEFAULT_INTEGRATOR`).
+    Beyond ``4 * UNROLL_MAX`` plant evaluations the substeps are a loop over
+    one step Function (``mapaccum``), so the generated code does not grow with
+    ``substeps``.
     """
+    integrator = _integrator(integrator, with_friction)
     est = estimator if estimator is not None else Sensor().estimator()
     aug = layouts.augmented(controller.n_state, est.n_state)
     cfg = layouts.settings(len(controller.constants()))
@@ -139,10 +248,11 @@ def _sample_function(controller: Controller, Ts: float, substeps: int,
     tau, xc_next, diag = controller.law(xc, y, r, kc)
     tau_app = ca.fmin(ca.fmax(gain * tau, -tau_max), tau_max)
 
-    if substeps <= UNROLL_MAX:
-        x_next = _substep_function(Ts, substeps, with_friction, substeps)(x, tau_app, w, p, fric)
+    if _unrolled(substeps, integrator):
+        x_next = _substep_function(Ts, substeps, with_friction, substeps,
+                                   integrator)(x, tau_app, w, p, fric)
     else:
-        step = _substep_function(Ts, substeps, with_friction)
+        step = _substep_function(Ts, substeps, with_friction, 1, integrator)
         rep = lambda m: ca.repmat(m, 1, substeps)
         x_next = step.mapaccum(substeps)(x, rep(tau_app), rep(w), rep(p), rep(fric))[:, -1]
     xa_next = ca.vertcat(x_next, xc_next, *zest_next)
@@ -150,12 +260,12 @@ def _sample_function(controller: Controller, Ts: float, substeps: int,
     return ca.Function("sample", [xa, u, P], [xa_next, rec], ["xa", "u", "P"], ["xa_next", "rec"])
 
 
-def integrate_zoh(plant: Params, x0, tau, Ts: float, substeps: int = DEFAULT_SUBSTEPS["smooth"],
-                  friction: Friction | None = None) -> np.ndarray:
+def integrate_zoh(plant: Params, x0, tau, Ts: float, substeps: int | None = None,
+                  friction: Friction | None = None, integrator: str | None = None) -> np.ndarray:
     """Integrate the plant open loop under a held torque sequence.
 
-    The same Runge–Kutta step as :func:`~flexexo.simulation.simulate`, with no controller: used
-    to check that the integration between samples has converged.
+    The same Runge–Kutta steps as :func:`~flexexo.simulation.simulate`, with no controller:
+    used to check that the integration between samples has converged.
 
     Parameters
     ----------
@@ -167,10 +277,14 @@ def integrate_zoh(plant: Params, x0, tau, Ts: float, substeps: int = DEFAULT_SUB
         Torque held over each sample [N·m].
     Ts : float
         Sample time [s].
-    substeps : int
-        Runge–Kutta steps per sample.
+    substeps : int, optional
+        Steps of ``integrator`` per sample; by default
+        :data:`INTEGRATOR_SUBSTEPS` of the integrator, without or with friction.
     friction : Friction, optional
         Motor friction, the same on both motors; none by default.
+    integrator : {"rk4", "rk8"}, optional
+        Classical Runge–Kutta or Cooper and Verner's eighth-order method; by
+        default :data:`DEFAULT_INTEGRATOR` (``"rk4"``).
 
     Returns
     -------
@@ -184,11 +298,11 @@ def integrate_zoh(plant: Params, x0, tau, Ts: float, substeps: int = DEFAULT_SUB
     if tau.ndim != 2 or tau.shape[1] != 2:
         raise ValueError(f"tau: expected shape (N, 2), got shape {tau.shape}")
     Ts = v.positive(Ts, "Ts")
-    if not isinstance(substeps, (int, np.integer)) or substeps < 1:
-        raise ValueError(f"substeps: expected a positive integer, got {substeps!r}")
+    integrator = _integrator(integrator, friction is not None)
+    substeps = _substeps(substeps, friction is not None, integrator)
     fv = (friction or Friction()).vector()
     # The simulator's own substep Function, looped in CasADi over substeps and samples.
-    step = _substep_function(Ts, substeps, friction is not None)
+    step = _substep_function(Ts, substeps, friction is not None, 1, integrator)
     xs, tk = ca.MX.sym("x", 8), ca.MX.sym("tau", 2)
     pm, fm = ca.MX.sym("p", N_P), ca.MX.sym("f", 10)
     rep = lambda m: ca.repmat(m, 1, substeps)

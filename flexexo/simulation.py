@@ -2,8 +2,9 @@
 
 A digital controller runs at its sample time ``Ts`` and holds its torque
 between samples (zero-order hold); between samples the plant, Eq. (3) with
-optional motor friction and external torques, is integrated by classical
-Runge–Kutta with ``substeps`` steps per sample (:mod:`flexexo.sample_graph`).
+optional motor friction and external torques, is integrated with ``substeps``
+fixed Runge–Kutta steps per sample: classical ones, or eighth-order ones on
+request (:mod:`flexexo.sample_graph`).
 The controller sees only what the sensors give (:class:`~flexexo.sensors.Sensor`).
 
 Two paths run the same loop:
@@ -31,8 +32,8 @@ from flexexo.model import casadi_function, gravity_vector
 from flexexo.params import Params
 from flexexo.references import Reference
 from flexexo.results import STATE_LABELS, STATE_UNITS, SimulationResult, load_result
-from flexexo.sample_graph import (DEFAULT_SUBSTEPS, _quantize, _rk4, _sample_function,
-                                  integrate_zoh, zoh_step)
+from flexexo.sample_graph import (DEFAULT_SUBSTEPS, _STEPS, _integrator, _quantize,
+                                  _sample_function, _substeps, integrate_zoh, zoh_step)
 from flexexo.sensors import Sensor
 
 __all__ = ["simulate", "rest_state"]
@@ -71,19 +72,20 @@ _HORIZONS: dict = {}
 
 
 def _horizon(controller: Controller, Ts: float, substeps: int, compile: bool,
-             with_friction: bool = True, estimator=None) -> engine.Horizon:
+             with_friction: bool = True, estimator=None, integrator=None) -> engine.Horizon:
     """The sample Function made runnable over any horizon, compiled to C when possible.
 
     The cache key is the controller's structure (everything that is not an
     input of the law), so runs that differ only in gains, models, plants,
     friction or sensor levels share one compiled loop; the horizon ``T`` is
-    not part of it.
+    not part of it. ``integrator`` None is the default of the case.
     """
     estimator = estimator if estimator is not None else Sensor().estimator()
+    integrator = _integrator(integrator, with_friction)
     # The estimator's constants are baked into the graph: its repr (all its fields) is in the key.
-    key = (controller.structure(), Ts, substeps, compile, with_friction, repr(estimator))
+    key = (controller.structure(), Ts, substeps, compile, with_friction, repr(estimator), integrator)
     if key not in _HORIZONS:
-        fn = _sample_function(controller, Ts, substeps, with_friction, estimator)
+        fn = _sample_function(controller, Ts, substeps, with_friction, estimator, integrator)
         # Verified against its recorded sha256 and its permissions before loading; an
         # unusable cache (which warns once) or no compiler leaves the CasADi VM.
         _HORIZONS[key] = engine.horizon_for(fn, compile)
@@ -250,9 +252,10 @@ def _check_start(x0, bounds, what: str) -> None:
                              f"bounds[{j}] = {float(bounds[j])!r} {unit}, got {', '.join(out)}")
 
 
-def _default_substeps(substeps, friction):
+def _default_substeps(substeps, friction, integrator=None):
+    """``substeps``, or the default of ``integrator`` (None: the case's default) without or with ``friction``."""
     if substeps is None:
-        return DEFAULT_SUBSTEPS["smooth" if friction is None else "friction"]
+        return _substeps(None, friction is not None, _integrator(integrator, friction is not None))
     return substeps
 
 
@@ -317,7 +320,7 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
              x0=None, substeps: int | None = None, sensor: Sensor | None = None,
              friction: Friction | None = None, disturbances=(), tau_max=None,
              bounds=(50.0, 500.0), method: str = "compiled", compile: bool = True,
-             record_every: int = 1) -> SimulationResult:
+             record_every: int = 1, integrator: str | None = None) -> SimulationResult:
     """Simulate the sampled-data closed loop.
 
     Parameters
@@ -335,8 +338,10 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
         before the first sample, :meth:`flexexo.references.Reference.before`) with the springs
         holding gravity (:func:`rest_state`), so a step at ``t0 = 0`` is a step.
     substeps : int, optional
-        Runge–Kutta steps per sample; by default ``DEFAULT_SUBSTEPS``: 5, or
-        80 with ``friction``.
+        Steps of ``integrator`` per sample; by default
+        :data:`~flexexo.sample_graph.INTEGRATOR_SUBSTEPS`: 5 classical steps,
+        or 80 with ``friction``; with ``integrator="rk8"``, 9 eighth-order
+        steps with ``friction``, 1 without.
     sensor : Sensor, optional
         Exact angles and rates by default.
     friction : Friction, optional
@@ -360,6 +365,14 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
         loop still runs every sample. The horizon runs in chunks of
         :data:`flexexo.engine.CHUNK` samples, so memory grows only with what
         is kept: about 280 bytes per kept sample.
+    integrator : {"rk4", "rk8"}, optional
+        The fixed-step integrator between samples: classical Runge–Kutta (the
+        default, :data:`~flexexo.sample_graph.DEFAULT_INTEGRATOR`), or Cooper
+        and Verner's eighth-order method. With ``friction``, ``"rk8"`` reaches
+        the accuracy of the 80 classical steps with 9, in well under half the
+        time of a compiled run (``benchmarks/bench_friction.py``), but its
+        loop takes several seconds, not about one, to compile the first time.
+        A run's ``meta`` names the integrator when it is not the default.
 
     Returns
     -------
@@ -392,7 +405,9 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
     >>> bool(np.degrees(np.abs(res.error[late])).max() < 0.5)
     True
     """
-    substeps = _default_substeps(substeps, friction)
+    integrator = _integrator(integrator, friction is not None)
+    default_integrator = integrator == _integrator(None, friction is not None)
+    substeps = _default_substeps(substeps, friction, integrator)
     T, sensor, tau_max, x0, bounds = _check(plant, controller, reference, T, substeps, sensor,
                                             friction, tau_max, x0, method, bounds)
     disturbances = _disturbances(disturbances)
@@ -410,14 +425,16 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
                  tau_max, x0, method)
     if every > 1:
         meta["record_every"] = every
+    if not default_integrator:
+        meta["integrator"] = integrator
     rec_inputs = _Recording(inputs, every)
     if method == "compiled":
         horizon = _horizon(controller, Ts, substeps, compile, friction is not None,
-                           sensor.estimator())
+                           sensor.estimator(), integrator)
         run = engine.run_chunked(horizon, xa0, rec_inputs, n, P, every, bounds)
     else:
         run = _python_loop(controller, Ts, substeps, xa0, rec_inputs, n, P, every,
-                           bounds, sensor.estimator())
+                           bounds, sensor.estimator(), integrator)
     return _finish(run, rec_inputs, Ts, n, bounds, meta)
 
 
@@ -486,8 +503,14 @@ def _meta(plant, controller, reference, T, substeps, sensor, friction, disturban
         "version": _version()}
 
 
-def _python_loop(controller, Ts, substeps, xa0, inputs, n, P, every, bounds, estimator):
-    """The loop written out in numpy, one sample at a time (same results as the engine's)."""
+def _python_loop(controller, Ts, substeps, xa0, inputs, n, P, every, bounds, estimator,
+                 integrator="rk4"):
+    """The loop written out in numpy, one sample at a time (same results as the engine's).
+
+    The plant is integrated by the same Runge–Kutta steps (``integrator``, a name) as
+    the sample graph's, written over numpy arrays.
+    """
+    step = _STEPS[integrator][0]
     aug = layouts.augmented(controller.n_state, estimator.n_state)
     xa = aug.split(np.array(xa0, dtype=float))
     x, xc = xa["x"].copy(), xa["xc"].copy()
@@ -526,7 +549,7 @@ def _python_loop(controller, Ts, substeps, xa0, inputs, n, P, every, bounds, est
             if (k0 + j) % every == 0:
                 rows.append(rec)
             with np.errstate(all="ignore"):
-                x = _rk4(f, x, Ts / substeps, substeps)
+                x = step(f, x, Ts / substeps, substeps)
             xc, zest = xc_next, [np.asarray(z, dtype=float).ravel() for z in zest_next]
         if stopped is not None:
             break
