@@ -10,6 +10,7 @@ from flexexo.controllers import Controller
 from flexexo.references import Reference
 from flexexo.model import casadi_function
 from flexexo.params import PARAM_NAMES, Params
+from flexexo.sample_graph import _integrator
 from flexexo.simulation import (_check, _check_memory, _check_start, _default_substeps,
                                 _disturbances, _finish, _horizon, _initial_augmented_state,
                                 _Inputs, _meta, _record_every, _Recording, _settings_vector)
@@ -156,7 +157,7 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
     **kwargs
         Keywords of :func:`~flexexo.simulation.simulate`: ``x0``, ``substeps``, ``sensor``,
         ``friction``, ``disturbances``, ``tau_max``, ``bounds``, ``compile``,
-        ``record_every``.
+        ``record_every``, ``integrator``.
 
     Returns
     -------
@@ -197,7 +198,7 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
     if "method" in kwargs:
         raise ValueError("method: simulate_batch always runs the compiled path")
     allowed = {"x0", "substeps", "sensor", "friction", "disturbances", "tau_max", "bounds",
-               "compile", "record_every"}
+               "compile", "record_every", "integrator"}
     unknown = set(kwargs) - allowed
     if unknown:
         raise ValueError(f"simulate_batch: unknown keyword(s) {sorted(unknown)}; expected some of {sorted(allowed)}")
@@ -206,7 +207,8 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
     if summary is not None and not callable(summary):
         raise ValueError(f"summary: expected a callable taking a SimulationResult, got {summary!r}")
     friction = kwargs.get("friction")
-    substeps = _default_substeps(kwargs.get("substeps"), friction)
+    integrator = _integrator(kwargs.get("integrator"), friction is not None)
+    substeps = _default_substeps(kwargs.get("substeps"), friction, integrator)
     disturbances = _disturbances(kwargs.get("disturbances", ()))
     every = _record_every(kwargs.get("record_every", 1))
     Ts = controller.Ts if isinstance(controller, Controller) else None
@@ -233,6 +235,8 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
                       disturbances, tau_max, x0, "compiled-batch")
     if every > 1:
         base_meta["record_every"] = every
+    if integrator != _integrator(None, friction is not None):
+        base_meta["integrator"] = integrator
     xa0s, Ps, metas = [], [], []
     for plant, x in zip(plants, x0s):
         xa0s.append(_initial_augmented_state(controller, x, first, sensor))
@@ -241,7 +245,7 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
         Ps.append(P)
         metas.append({**base_meta, "plant": plant.to_dict(), "x0": x.tolist()})
     loop = (controller, Ts, substeps, kwargs.get("compile", True), friction is not None,
-            sensor.estimator())
+            sensor.estimator(), integrator)
     inputs = (reference, Ts, n, sensor, disturbances)
     U = _Inputs(*inputs)(0, n) if n * layouts.INPUT.size * 8 <= _SHARED_INPUT_BYTES else None
     job = dict(loop=loop, n=n, xa0=xa0s, P=Ps, meta=metas, U=U, inputs=inputs, every=every,

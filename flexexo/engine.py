@@ -258,9 +258,10 @@ def _flattened(sample: ca.Function) -> ca.Function:
 
     Expanding inlines the model's Functions (the plant, the sliding variable, the
     equivalent control), so that what the law and the plant compute alike is
-    computed once; the results are the same floats. A graph that loops over its
-    substeps (more than ``UNROLL_MAX`` of them) is left as it is: unrolled, its
-    code would grow with the substeps.
+    computed once; the results are the same floats. A graph larger than
+    :data:`_FLATTEN_MAX` once expanded (one that loops over more than
+    ``UNROLL_MAX`` substeps, or takes many eighth-order steps) is left as it is:
+    flat, its code grows with the steps and its compile time far faster.
     """
     try:
         sx = sample.expand()
@@ -280,8 +281,11 @@ def _flattened(sample: ca.Function) -> ca.Function:
     return ca.Function(sample.name(), args, parts, sample.name_in(), sample.name_out())
 
 
-#: Largest expanded graph [instructions] that is flattened before code generation.
-_FLATTEN_MAX = 50_000
+#: Largest expanded graph [instructions] that is flattened before code generation: the
+#: sample with up to 10 classical Runge–Kutta steps (about 4 500 instructions at 5 steps,
+#: 8 200 at 10 with friction) is; 20 steps (12 600) and 9 eighth-order steps with friction
+#: (22 400), whose vectorized build took minutes, are not.
+_FLATTEN_MAX = 9_000
 
 
 _VP, _LL = ctypes.c_void_p, ctypes.c_longlong
@@ -304,6 +308,8 @@ def _load_entry(name: str, path: str):
 def _lanes_driver(sample: ca.Function):
     """The batch driver for ``sample`` (see :mod:`flexexo.lanes`), or None."""
     flat = _flattened(sample)
+    if flat is sample:  # too large to flatten: no lane form
+        return None
     try:
         code = lanes.lane_source(_casadi_source(flat))
     except ValueError:

@@ -146,3 +146,29 @@ def test_angle_bound_beyond_the_trigonometry_is_refused():
     p = fx.Params.paper()
     with pytest.raises(ValueError, match=r"bounds: expected an angle bound of at most 1e\+06 rad"):
         fx.simulate(p, fx.PID.paper(), SINES, 0.1, bounds=(2e6, 500.0))
+
+
+@pytest.mark.parametrize("substeps, friction, integrator", [(20, False, "rk4"), (9, True, "rk8")])
+def test_a_large_graph_is_neither_flattened_nor_given_lanes(substeps, friction, integrator):
+    """Flattening a graph of many steps (a looped RK4 or the eighth-order steps) into one C
+    function makes its compile time explode (a vectorized build of RK8 x 9 took minutes):
+    such graphs keep their own structure, and their batches run the plants one by one."""
+    p = fx.Params.paper()
+    ctrl = fx.ISTSMC.paper(p)
+    est = fx.Sensor().estimator()
+    sample = simulation._sample_function(ctrl, ctrl.Ts, substeps, friction, est,
+                                         integrator=integrator)
+    assert engine._flattened(sample) is sample
+    h = simulation._horizon(ctrl, ctrl.Ts, substeps, True, friction, est, integrator=integrator)
+    assert h.lanes() is None
+    small = simulation._sample_function(ctrl, ctrl.Ts, 5, False, est)
+    assert engine._flattened(small) is not small
+
+
+def test_batch_takes_the_integrator_of_single_runs():
+    p = fx.Params.paper()
+    kw = dict(friction=fx.Friction(Fc=0.05, Fs=0.08, vs=0.1, Fv=0.005), integrator="rk8")
+    batch = _assert_batch_is_single(_plants(p, 3), fx.STSMC.paper(p), SINES, 0.5, **kw)
+    assert all(r.meta["integrator"] == "rk8" and r.meta["substeps"] == 9 for r in batch)
+    with pytest.raises(ValueError, match="integrator"):
+        fx.simulate_batch(_plants(p, 2), fx.STSMC.paper(p), SINES, 0.5, integrator="euler")
