@@ -37,6 +37,9 @@ LIBS = ("-lm",)
 #: Added for code meant to be vectorized (the batch's lanes): the CPU's own vector width.
 #: Such a library runs only on CPUs like this one, so the key names the CPU's target flags.
 VECTOR_CFLAGS = ("-O3", "-march=native", "-mprefer-vector-width=512")
+#: Added for the single-run loop: this CPU's instructions (``floor`` inline, for one), the
+#: same floats as without them (no fused multiply-add either way).
+NATIVE_CFLAGS = ("-march=native",)
 #: Permission bits that must be clear on the cache folder, its libraries and sidecars.
 _UNSAFE_BITS = 0o022
 

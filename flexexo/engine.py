@@ -246,9 +246,8 @@ def _casadi_source(sample: ca.Function) -> str:
 
 
 def _driver_source(sample: ca.Function) -> str:
-    # The sines and cosines of flexexo.lanes, so that a batch's lanes give the same floats.
     n_rec = sample.size1_out(1)
-    return lanes.scalar_source(_casadi_source(sample)) + _DRIVER.format(
+    return _casadi_source(sample) + _DRIVER.format(
         n_xa=sample.size1_in(0), n_u=sample.size1_in(1), n_rec=n_rec,
         outside=lanes.outside_source(n_rec))
 
@@ -282,10 +281,10 @@ def _flattened(sample: ca.Function) -> ca.Function:
 
 
 #: Largest expanded graph [instructions] that is flattened before code generation: the
-#: sample with up to 10 classical Runge–Kutta steps (about 4 500 instructions at 5 steps,
-#: 8 200 at 10 with friction) is; 20 steps (12 600) and 9 eighth-order steps with friction
-#: (22 400), whose vectorized build took minutes, are not.
-_FLATTEN_MAX = 9_000
+#: sample with up to 10 classical Runge–Kutta steps (about 10 100 instructions at 5 steps,
+#: 18 700 at 10 with friction) is; 20 steps (32 900) and 9 eighth-order steps with
+#: friction (47 300), whose vectorized build took minutes, are not.
+_FLATTEN_MAX = 20_000
 
 
 _VP, _LL = ctypes.c_void_p, ctypes.c_longlong
@@ -339,8 +338,13 @@ def horizon_for(sample: ca.Function, compile: bool) -> Horizon:
     if sample.size1_in(1) != INPUT.size or sample.size1_out(1) != RECORD.size:
         raise ValueError("internal: sample does not follow the INPUT and RECORD layouts")
     if compile:
-        fn = _compile.load_external("flexexo_horizon", _driver_source(_flattened(sample)),
-                                    "flexexo_horizon", loader=_load_entry)
+        src = _driver_source(_flattened(sample))
+        # This CPU's instructions where the compiler knows them (same floats), else plain.
+        fn = _compile.load_external("flexexo_horizon", src, "flexexo_horizon",
+                                    loader=_load_entry, flags=_compile.NATIVE_CFLAGS, quiet=True)
+        if fn is None:
+            fn = _compile.load_external("flexexo_horizon", src, "flexexo_horizon",
+                                        loader=_load_entry)
         if fn is not None:
             return Horizon(sample, True, fn)
     return Horizon(sample, False)

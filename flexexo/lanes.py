@@ -11,21 +11,12 @@ inputs of a batch (reference, noise, disturbances) are the same for every
 plant and are read once.
 
 **The same floats as a single run.** Vector instructions compute additions,
-multiplications, divisions, square roots and selections lane by lane with
-the same IEEE rounding as scalar ones, and no fused multiply-add is formed
-(``-ffp-contract=off``). What libm computes has no vector form the compiler
-can use without changing its results, so :data:`TRIG_C` gives sine and
-cosine of their own: Cody–Waite reduction by π/2 in three parts and the
-fdlibm kernel polynomials, written once as a selection (vectorizable, for
-the lanes) and once with branches (for the single run). Both give the same
-float for every argument, and both are used by the compiled loop of
-:func:`flexexo.simulation.simulate`, so a plant run in a batch gives bit for
-bit what it gives alone. The other libm calls (``pow``, ``fmin``, ``fmax``,
-``floor``, …) stay scalar calls, lane by lane. Against libm the two functions
-differ by at most two units in the last place for ``|x| ≤ 2¹⁹·π`` (tested),
-which covers any angle inside the divergence bounds (at most
-:data:`MAX_ANGLE_BOUND`); CasADi's virtual machine and the Python loop,
-which call libm, agree with the compiled loop to 1e-12 rad.
+multiplications, divisions, square roots, ``floor`` and selections lane by
+lane with the same IEEE rounding as scalar ones, and no fused multiply-add is
+formed (``-ffp-contract=off``). The model computes sine and cosine from such
+operations alone (:mod:`flexexo.trig`), so a plant run in a batch gives bit
+for bit what it gives alone; the other libm calls (``pow``, ``fmin``,
+``fmax``, ``exp``, ``tanh``, …) stay scalar calls, lane by lane.
 """
 from __future__ import annotations
 
@@ -33,86 +24,11 @@ import re
 
 from flexexo.layouts import ANGLES, RATES
 
-__all__ = ["LANES", "MAX_ANGLE_BOUND", "TRIG_C", "OUTSIDE_C", "outside_source", "scalar_source",
-           "lane_source", "BATCH_DRIVER"]
+__all__ = ["LANES", "OUTSIDE_C", "outside_source", "lane_source", "BATCH_DRIVER"]
 
 #: Plants per group: eight doubles fill one 512-bit vector.
 LANES = 8
 
-#: rad: the largest angle bound a run may set, inside which the sine and cosine are accurate.
-MAX_ANGLE_BOUND = 1e6
-
-#: Sine and cosine, the same floats from both forms (see the module's docstring).
-TRIG_C = r"""
-/* ---- flexexo sine and cosine: the same floats in scalar and vector code ---- */
-#include <math.h>
-#define FX_ROUND 6755399441055744.0          /* 1.5 * 2^52: (t + R) - R rounds t to an integer */
-#define FX_2_OVER_PI 6.36619772367581382433e-01
-#define FX_PIO2_1 1.57079632673412561417e+00  /* first 33 bits of pi/2 */
-#define FX_PIO2_2 6.07710050630396597660e-11  /* next 33 bits */
-#define FX_PIO2_3 2.02226624879595063154e-21  /* pi/2 - FX_PIO2_1 - FX_PIO2_2 */
-static inline double fx_ksin(double x) {   /* fdlibm __kernel_sin, |x| <= pi/4 */
-  const double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
-    S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
-    S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
-  double z = x*x, v = z*x, r = S2 + z*(S3 + z*(S4 + z*(S5 + z*S6)));
-  return x + v*(S1 + z*r);
-}
-static inline double fx_kcos(double x) {   /* fdlibm __kernel_cos, |x| <= pi/4 */
-  const double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
-    C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
-    C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
-  double z = x*x, r = z*(C1 + z*(C2 + z*(C3 + z*(C4 + z*(C5 + z*C6))))), hz = 0.5*z,
-    w = 1.0 - hz;
-  return w + (((1.0 - w) - hz) + z*r);
-}
-/* x = n pi/2 + y with |y| <= pi/4 (n * FX_PIO2_1 and n * FX_PIO2_2 are exact for
-   |n| < 2^20); *q = n - 4 round(n/4), one of -2, -1, 0, 1, 2. */
-static inline double fx_reduce(double x, double* q) {
-  double n = (x*FX_2_OVER_PI + FX_ROUND) - FX_ROUND;
-  double m = (n*0.25 + FX_ROUND) - FX_ROUND;
-  *q = n - 4.0*m;
-  return ((x - n*FX_PIO2_1) - n*FX_PIO2_2) - n*FX_PIO2_3;
-}
-static double fx_sin(double x) {
-  double q, y = fx_reduce(x, &q);
-  if (q == 0.0) return fx_ksin(y);
-  if (q == 1.0) return fx_kcos(y);
-  if (q == -1.0) return -fx_kcos(y);
-  return -fx_ksin(y);
-}
-static double fx_cos(double x) {
-  double q, y = fx_reduce(x, &q);
-  if (q == 0.0) return fx_kcos(y);
-  if (q == 1.0) return -fx_ksin(y);
-  if (q == -1.0) return fx_ksin(y);
-  return -fx_kcos(y);
-}
-static inline double fx_vsin(double x) {
-  double q, y = fx_reduce(x, &q), s = fx_ksin(y), c = fx_kcos(y);
-  double v = (q == 1.0) | (q == -1.0) ? c : s;
-  return (q == 2.0) | (q == -2.0) | (q == -1.0) ? -v : v;
-}
-static inline double fx_vcos(double x) {
-  double q, y = fx_reduce(x, &q), s = fx_ksin(y), c = fx_kcos(y);
-  double v = (q == 1.0) | (q == -1.0) ? s : c;
-  return (q == 1.0) | (q == 2.0) | (q == -2.0) ? -v : v;
-}
-/* For tests: y[i] = sin(x[i]) (which = 0) or cos(x[i]) (which = 1), scalar (vector = 0)
-   or vector form. */
-void flexexo_trig(const double* x, double* y, long long n, int which, int vector) {
-  long long i;
-  if (vector) {
-    if (which) for (i = 0; i < n; ++i) y[i] = fx_vcos(x[i]);
-    else for (i = 0; i < n; ++i) y[i] = fx_vsin(x[i]);
-  } else {
-    if (which) for (i = 0; i < n; ++i) y[i] = fx_cos(x[i]);
-    else for (i = 0; i < n; ++i) y[i] = fx_sin(x[i]);
-  }
-}
-"""
-
-_SIN_COS = re.compile(r"\b(sin|cos)\(")
 _VAR = re.compile(r"\ba(\d+)\b")
 
 
@@ -122,23 +38,6 @@ def _body(source: str, fn: str = "casadi_f0") -> tuple[int, int, str]:
     open_ = source.index("{", start) + 1
     close = source.index("\n  return 0;\n}", open_)
     return open_, close, source[open_:close]
-
-
-def scalar_source(source: str) -> str:
-    """CasADi's C code for ``sample`` with its sines and cosines those of :data:`TRIG_C`.
-
-    Parameters
-    ----------
-    source : str
-        Generated C code (any number of Functions).
-
-    Returns
-    -------
-    str
-        :data:`TRIG_C` followed by ``source`` with every ``sin(`` and ``cos(``
-        call renamed.
-    """
-    return TRIG_C + _SIN_COS.sub(lambda m: f"fx_{m.group(1)}(", source)
 
 
 def lane_source(source: str, lanes: int = LANES) -> str:
@@ -158,7 +57,7 @@ def lane_source(source: str, lanes: int = LANES) -> str:
     Returns
     -------
     str
-        :data:`TRIG_C`, CasADi's helpers from ``source`` and ``fx_lanes``.
+        CasADi's helpers from ``source``, then ``fx_lanes``.
 
     Raises
     ------
@@ -191,12 +90,11 @@ def lane_source(source: str, lanes: int = LANES) -> str:
         if m and "[" not in m.group(2) and "arg" not in m.group(2):
             a, rhs = m.groups()
             rhs = _VAR.sub(lambda v: f"a{v.group(1)}[l]", rhs)
-            rhs = _SIN_COS.sub(lambda v: f"fx_v{v.group(1)}(", rhs)
             out.append(f"  for (l=0;l<FX_LANES;++l) {a}[l]={rhs};")
             continue
         raise ValueError(f"internal: no lane form for the statement {s!r}")
     head = source[:source.index("\nstatic int casadi_f0(")]
-    return (f"#define FX_LANES {int(lanes)}\n" + TRIG_C + head
+    return (f"#define FX_LANES {int(lanes)}\n" + head
             + "\nstatic void fx_lanes(const casadi_real** arg, casadi_real** res) {\n  int l;\n"
             + "\n".join(out) + "\n}\n")
 

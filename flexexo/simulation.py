@@ -25,7 +25,7 @@ import numpy as np
 
 from flexexo import _validation as v
 from flexexo import engine, layouts
-from flexexo.lanes import MAX_ANGLE_BOUND
+from flexexo.trig import MAX_ANGLE_BOUND
 from flexexo.controllers import Controller
 from flexexo.disturbances import ActuatorFault, ExternalTorque, Friction
 from flexexo.model import casadi_function, gravity_vector
@@ -353,7 +353,7 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
     bounds : (float, float)
         A run whose angles exceed ``bounds[0]`` [rad] or rates ``bounds[1]``
         [rad/s], or goes non-finite, is stopped and reported as diverged.
-        ``bounds[0]`` is at most :data:`flexexo.lanes.MAX_ANGLE_BOUND`.
+        ``bounds[0]`` is at most :data:`flexexo.trig.MAX_ANGLE_BOUND`.
     method : {"compiled", "python"}
         The CasADi loop over the horizon, or the plain numpy loop (slower,
         same result).

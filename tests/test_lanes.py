@@ -1,8 +1,9 @@
 """A batch's plants side by side (:mod:`flexexo.lanes`): the same floats as single runs.
 
-* The package's sine and cosine agree with libm's (numpy's) to two units in the
-  last place for ``|x| ≤ 2¹⁹·π``, and their scalar and vectorized forms give the
-  same float for every argument (the property the lanes rely on).
+* The model's sine and cosine (:mod:`flexexo.trig`) agree with libm's (numpy's)
+  to two units in the last place for ``|x| ≤ 2¹⁹·π``, and give the same float on
+  CasADi's VM, in scalar C and on vector lanes; so compiled runs equal the VM's
+  and the Python loop's, even where runs are chaotic.
 * Every statement CasADi writes for the sample graph of each controller kind
   has a lane form, so no kind falls back to running its plants one by one.
 * A batch on the lanes equals single runs bit for bit: a plant count that does
@@ -13,61 +14,117 @@
 """
 import ctypes
 import dataclasses
+import re
+from pathlib import Path
+
+import casadi as ca
 
 import numpy as np
 import pytest
 
 import flexexo as fx
-from flexexo import _compile, engine, lanes, simulation
+from flexexo import _compile, engine, lanes, simulation, trig
 
 pytestmark = pytest.mark.skipif(_compile.find_compiler() is None, reason="no C compiler")
 
 FIELDS = ("t", "x", "y", "tau", "tau_applied", "ref", "diag")
 
 
-@pytest.fixture(scope="module")
-def trig():
-    path = _compile.compile_c_source(lanes.TRIG_C, "flexexo_trig", flags=_compile.VECTOR_CFLAGS)
-    assert path is not None, "the sine and cosine did not compile"
-    fn = ctypes.CDLL(str(path)).flexexo_trig
-    fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_longlong, ctypes.c_int, ctypes.c_int]
+def _trig_function():
+    x = ca.SX.sym("x")
+    return ca.Function("trig", [x], [trig.sin(x), trig.cos(x)])
 
-    def evaluate(x, which, vector):
+
+_LANE_TRIG_DRIVER = r"""
+void flexexo_trig(const double* x, double* s, double* c, long long n) {
+  const casadi_real* arg[1];
+  casadi_real* res[2];
+  long long k;
+  for (k = 0; k + FX_LANES <= n; k += FX_LANES) {
+    arg[0] = x + k; res[0] = s + k; res[1] = c + k;
+    fx_lanes(arg, res);
+  }
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def trig_paths():
+    """sin and cos of an array three ways: CasADi's VM, its C (scalar, -O2) and the C
+    rewritten over lanes (vectorized, -O3 -march=native)."""
+    f = _trig_function()
+    src = engine._casadi_source(f)
+    scalar = _compile.load_external("trig", src, "flexexo_trig_scalar")
+    lane_lib = _compile.compile_c_source(lanes.lane_source(src) + _LANE_TRIG_DRIVER,
+                                         "flexexo_trig_lanes", flags=_compile.VECTOR_CFLAGS)
+    assert scalar is not None and lane_lib is not None, "the trigonometry did not compile"
+    fn = ctypes.CDLL(str(lane_lib)).flexexo_trig
+    fn.argtypes = [ctypes.c_void_p] * 3 + [ctypes.c_longlong]
+
+    def vm(x):
+        s, c = f.map(len(x))(np.asarray(x, dtype=float).reshape(1, -1))
+        return np.array(s).ravel(), np.array(c).ravel()
+
+    def compiled(x):
+        s, c = scalar.map(len(x))(np.asarray(x, dtype=float).reshape(1, -1))
+        return np.array(s).ravel(), np.array(c).ravel()
+
+    def vector(x):
         x = np.ascontiguousarray(x, dtype=float)
-        y = np.empty_like(x)
-        fn(x.ctypes.data, y.ctypes.data, len(x), which, vector)
-        return y
-    return evaluate
+        s, c = np.empty_like(x), np.empty_like(x)
+        fn(x.ctypes.data, s.ctypes.data, c.ctypes.data, len(x))
+        return s, c
+    return vm, compiled, vector
 
 
 def _arguments():
     rng = np.random.default_rng(2023)
     top = 2**19 * np.pi
-    return np.concatenate([
-        rng.uniform(-64.0, 64.0, 1_000_000), rng.uniform(-top, top, 1_000_000),
+    x = np.concatenate([
+        rng.uniform(-64.0, 64.0, 200_000), rng.uniform(-top, top, 200_000),
         np.arange(-4096, 4097) * (np.pi / 4),              # quadrant edges
         np.nextafter(np.arange(-64, 65) * (np.pi / 2), np.inf),
         [0.0, -0.0, 5e-324, 1e-300, 1e-8, top]])
+    return x[: len(x) // lanes.LANES * lanes.LANES]  # whole lane groups
 
 
-@pytest.mark.parametrize("which, ref", [(0, np.sin), (1, np.cos)], ids=["sin", "cos"])
-def test_trig_within_two_ulp_of_libm(trig, which, ref):
+def test_trig_within_two_ulp_of_libm(trig_paths):
+    vm, _, _ = trig_paths
     x = _arguments()
-    got, want = trig(x, which, 0), ref(x)
-    ulps = np.abs(got - want) / np.spacing(np.abs(want))
-    assert ulps.max() <= 2.0, f"{ulps.max()} ulp at x = {x[np.argmax(ulps)]!r}"
-    assert np.mean(got == want) > 0.7  # mostly the same float as libm, not merely close
+    for got, want in zip(vm(x), (np.sin(x), np.cos(x))):
+        ulps = np.abs(got - want) / np.spacing(np.abs(want))
+        assert ulps.max() <= 2.0, f"{ulps.max()} ulp at x = {x[np.argmax(ulps)]!r}"
+        assert np.mean(got == want) > 0.7  # mostly the same float as libm, not merely close
 
 
-@pytest.mark.parametrize("which", [0, 1], ids=["sin", "cos"])
-def test_trig_scalar_and_vector_forms_agree_bit_for_bit(trig, which):
-    x = np.concatenate([_arguments(), [np.inf, -np.inf, np.nan]])
-    np.testing.assert_array_equal(trig(x, which, 0), trig(x, which, 1))
+def test_trig_is_the_same_float_on_the_vm_in_scalar_c_and_on_vector_lanes(trig_paths):
+    vm, compiled, vector = trig_paths
+    x = np.concatenate([_arguments(), [np.inf, -np.inf, np.nan] + [0.0] * (lanes.LANES - 3)])
+    want = vm(x)
+    for path in (compiled, vector):
+        for a, b in zip(path(x), want):
+            np.testing.assert_array_equal(a, b)
+    assert all(np.isnan(v[-lanes.LANES:-lanes.LANES + 3]).all() for v in want)
 
 
-def test_trig_of_non_finite_is_nan(trig):
-    for which in (0, 1):
-        assert np.isnan(trig([np.inf, -np.inf, np.nan], which, 1)).all()
+def test_generated_model_has_no_libm_trigonometry():
+    src = (Path(fx.__file__).parent / "generated" / "model.c").read_text()
+    assert not re.search(r"\b(sin|cos)\(", src)
+
+
+def test_compiled_runs_equal_the_vm_and_the_python_loop_where_runs_are_sensitive():
+    """A quantized loop is chaotic: a one-ulp change grows until an encoder count flips and
+    the runs part by radians. With libm's sine in the VM and another in the compiled code,
+    this run differed by 1.7 rad; every path now computes the same floats."""
+    p = fx.Params.paper()
+    ctrl = fx.PID(20.0, 5.0, 1.0, Ts=0.01, feedback="motor", model=p, gravity=p)
+    sensor = fx.Sensor(counts_per_rev=4096, velocity="difference")
+    a = fx.simulate(p, ctrl, SINES, 20.0, sensor=sensor)
+    b = fx.simulate(p, ctrl, SINES, 20.0, sensor=sensor, compile=False)
+    c = fx.simulate(p, ctrl, SINES, 4.0, sensor=sensor, method="python")
+    for k in FIELDS:
+        np.testing.assert_array_equal(getattr(a, k), getattr(b, k), err_msg=k)
+        np.testing.assert_array_equal(getattr(a, k)[: len(c.t)], getattr(c, k), err_msg=k)
 
 
 def _kinds(p):
