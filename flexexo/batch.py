@@ -1,6 +1,7 @@
 """Many closed-loop runs at once: local worker processes, or a Dask cluster."""
 from __future__ import annotations
 
+import itertools
 import pickle
 
 import numpy as np
@@ -18,7 +19,11 @@ from flexexo.simulation import (_check, _check_memory, _check_start, _default_su
 __all__ = ["simulate_batch"]
 
 
-_BATCH_JOB: dict = {}
+#: The jobs of the calls under way, by id: filled before a pool forks (the children inherit
+#: it) and emptied when the call ends. Each call has its own entry, so calls in several
+#: threads, or a ``summary`` that runs a batch itself, never see another call's job.
+_JOBS: dict[int, dict] = {}
+_JOB_IDS = itertools.count()
 
 #: A batch computes the inputs once for all its runs when they take at most this many bytes.
 _SHARED_INPUT_BYTES = 64 * 2**20
@@ -43,9 +48,8 @@ def _result(job, i, run, recording):
     return res if job["summary"] is None else job["summary"](res)
 
 
-def _batch_run(i):
-    """Run ``i`` of the batch in ``_BATCH_JOB``, alone: its result, or ``summary(result)``."""
-    job = _BATCH_JOB
+def _batch_run(job, i):
+    """Run ``i`` of the batch ``job``, alone: its result, or ``summary(result)``."""
     recording = _recording(job)
     run = engine.run_chunked(job["horizon"], job["xa0"][i], recording, job["n"], job["P"][i],
                              job["every"], job["bounds"])
@@ -66,9 +70,8 @@ def _rest_states(plants, q) -> np.ndarray:
     return out
 
 
-def _batch_block(indices):
-    """The runs ``indices`` of ``_BATCH_JOB``: side by side on the lanes when they can be."""
-    job = _BATCH_JOB
+def _batch_block(job, indices):
+    """The runs ``indices`` of the batch ``job``: side by side on the lanes when they can be."""
     rows = engine._records_in(0, job["n"], job["every"])
     fits = len(indices) * rows * layouts.RECORD.size * 8 <= _BLOCK_RECORD_BYTES
     if len(indices) > 1 and fits and job["horizon"].lanes() is not None:
@@ -77,17 +80,21 @@ def _batch_block(indices):
         runs = engine.run_batch(job["horizon"], [job["xa0"][i] for i in idx], recording,
                                 job["n"], [job["P"][i] for i in idx], job["every"], job["bounds"])
         return [_result(job, i, run, recording) for i, run in zip(idx, runs)]
-    return [_batch_run(int(i)) for i in indices]
+    return [_batch_run(job, int(i)) for i in indices]
+
+
+def _block_of(job_id, indices):
+    """The runs ``indices`` of the job ``job_id`` of :data:`_JOBS` (in a forked worker)."""
+    return _batch_block(_JOBS[job_id], indices)
 
 
 def _dask_block(job, indices):
-    """One block of a batch on a Dask worker: the loop is built (or found) in that process."""
-    _BATCH_JOB.clear()
-    _BATCH_JOB.update(job, horizon=_horizon(*job["loop"]))
-    try:
-        return _batch_block(indices)
-    finally:
-        _BATCH_JOB.clear()
+    """One block of a batch on a Dask worker: the loop is built (or found) in that process.
+
+    The horizon goes into a copy of the job, so blocks run at once in one
+    worker's threads share nothing but the read-only job they were sent.
+    """
+    return _batch_block({**job, "horizon": _horizon(*job["loop"])}, indices)
 
 
 def _dask_map(scheduler, job, blocks):
@@ -103,7 +110,10 @@ def _dask_map(scheduler, job, blocks):
                          f"'tcp://host:8786' or a distributed.Client, got {scheduler!r}")
     client = Client(scheduler) if own else scheduler
     try:
-        shared = client.scatter(job, broadcast=True)  # sent once to every worker
+        # Sent once to every worker, under a key of its own: a key hashed from the content
+        # would be shared with an earlier call's equal job, whose release can then drop it
+        # under this call's blocks ("lost dependencies").
+        shared = client.scatter(job, broadcast=True, hash=False)
         futures = [client.submit(_dask_block, shared, b, pure=False) for b in blocks]
         return client.gather(futures)
     finally:
@@ -259,15 +269,17 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
               for i in range(0, len(plants), per_block)]
     if scheduler is not None:
         return [r for part in _dask_map(scheduler, job, blocks) for r in part]
-    _BATCH_JOB.update(job, horizon=_horizon(*loop))
+    job["horizon"] = _horizon(*loop)
     if any(len(b) > 1 for b in blocks):
-        _BATCH_JOB["horizon"].lanes()  # built before the workers fork, so that they share it
-    try:
-        if workers > 1 and len(plants) > 1 and "fork" in multiprocessing.get_all_start_methods():
+        job["horizon"].lanes()  # built before the workers fork, so that they share it
+    if workers > 1 and len(plants) > 1 and "fork" in multiprocessing.get_all_start_methods():
+        job_id = next(_JOB_IDS)
+        _JOBS[job_id] = job  # before the fork: the workers inherit it
+        try:
             with multiprocessing.get_context("fork").Pool(min(workers, len(blocks))) as pool:
-                parts = pool.map(_batch_block, blocks, chunksize=1)
-        else:
-            parts = [_batch_block(b) for b in blocks]
-    finally:
-        _BATCH_JOB.clear()
+                parts = pool.starmap(_block_of, [(job_id, b) for b in blocks], chunksize=1)
+        finally:
+            del _JOBS[job_id]
+    else:
+        parts = [_batch_block(job, b) for b in blocks]
     return [r for part in parts for r in part]

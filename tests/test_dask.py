@@ -63,3 +63,31 @@ def test_bad_scheduler_is_refused():
     arms, ctrl, ref, kw = _batch()
     with pytest.raises(ValueError, match=r"^scheduler: expected a Dask scheduler address"):
         fx.simulate_batch(arms[:1], ctrl, ref, T=0.1, scheduler=8786)
+
+
+def test_dask_workers_of_two_threads_keep_each_blocks_job():
+    """Blocks run side by side in one worker's threads each hold their own job."""
+    p = fx.Params.paper()
+    rng = np.random.default_rng(12)
+    arms = [dataclasses.replace(p, m2=p.m2 * f) for f in rng.uniform(0.9, 1.1, 40)]
+    ctrl, ref = fx.STSMC.paper(p), fx.Reference(fx.Sine(-0.26, 0.5), fx.Sine(0.35, 0.5))
+    summary = lambda res: (res.status, res.x[-1].tolist())  # noqa: E731
+    # 40 plants, blocks of 8 (workers sets the block size only): five blocks over two threads.
+    local = fx.simulate_batch(arms, ctrl, ref, T=1.0, workers=1, summary=summary)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        # The module's cluster holds the HTTP server's default port: this one takes any free
+        # port of the loopback interface, still with no dashboard.
+        cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True,
+                                           host="127.0.0.1", dashboard_address=None,
+                                           scheduler_kwargs={"dashboard": False,
+                                                             "dashboard_address": "127.0.0.1:0"})
+        c = distributed.Client(cluster)
+    try:
+        for attempt in range(3):
+            remote = fx.simulate_batch(arms, ctrl, ref, T=1.0, workers=8, summary=summary,
+                                       scheduler=c)
+            assert remote == local, attempt
+    finally:
+        c.close()
+        cluster.close()

@@ -229,3 +229,55 @@ def test_batch_takes_the_integrator_of_single_runs():
     assert all(r.meta["integrator"] == "rk8" and r.meta["substeps"] == 9 for r in batch)
     with pytest.raises(ValueError, match="integrator"):
         fx.simulate_batch(_plants(p, 2), fx.STSMC.paper(p), SINES, 0.5, integrator="euler")
+
+
+def _assert_same_runs(got, want, what):
+    assert len(got) == len(want), what
+    for i, (a, b) in enumerate(zip(got, want)):
+        assert (a.status, a.message) == (b.status, b.message), f"{what}, plant {i}"
+        for k in FIELDS:
+            np.testing.assert_array_equal(getattr(a, k), getattr(b, k), err_msg=f"{what}, {k}, plant {i}")
+
+
+def test_batches_in_two_threads_at_once_keep_their_own_runs():
+    """Each call holds its own job: two threads' batches never see each other's runs."""
+    import threading
+
+    p = fx.Params.paper()
+    plants = _plants(p, 10, seed=3)
+    ctrls = {"STSMC": fx.STSMC.paper(p), "PID": fx.PID.paper()}
+    singles = {k: [fx.simulate(pl, c, SINES, 0.5) for pl in plants] for k, c in ctrls.items()}
+    for attempt in range(3):
+        got, errors = {}, []
+        barrier = threading.Barrier(len(ctrls))
+
+        def run(kind):
+            try:
+                barrier.wait()
+                got[kind] = fx.simulate_batch(plants, ctrls[kind], SINES, 0.5, workers=1)
+            except BaseException as exc:  # reported below, in the test's thread
+                errors.append((kind, exc))
+
+        threads = [threading.Thread(target=run, args=(k,)) for k in ctrls]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(timeout=120)
+        assert not errors, f"attempt {attempt}: {errors!r}"
+        for kind in ctrls:
+            _assert_same_runs(got[kind], singles[kind], f"attempt {attempt}, {kind}")
+
+
+def test_a_summary_may_run_a_batch_itself():
+    p = fx.Params.paper()
+    plants, inner_plants = _plants(p, 3, seed=4), _plants(p, 2, seed=5)
+    ctrl = fx.STSMC.paper(p)
+
+    def summary(res):
+        inner = fx.simulate_batch(inner_plants, ctrl, SINES, 0.2, workers=1,
+                                  summary=lambda r: r.x[-1].tolist())
+        return res.x[-1].tolist(), inner
+
+    got = fx.simulate_batch(plants, ctrl, SINES, 0.5, workers=1, summary=summary)
+    inner = [fx.simulate(pl, ctrl, SINES, 0.2).x[-1].tolist() for pl in inner_plants]
+    assert got == [(fx.simulate(pl, ctrl, SINES, 0.5).x[-1].tolist(), inner) for pl in plants]
