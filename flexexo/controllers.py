@@ -110,19 +110,24 @@ class Controller:
     # -- shared ------------------------------------------------------------
     @property
     def law(self) -> ca.Function:
-        """``law(xc, y, r, k) -> (tau, xc_next, diag)`` as a CasADi Function."""
-        if self._law is None:
-            # Built from structure() alone and shared by every controller of that structure:
-            # a compiled loop keyed by structure() can never run another law.
-            key = (type(self).__qualname__, self.structure())
+        """``law(xc, y, r, k) -> (tau, xc_next, diag)`` as a CasADi Function.
+
+        Built from :meth:`structure` alone and shared by every controller of that
+        structure, so a compiled loop keyed by ``structure()`` can never run
+        another law. It is looked up again whenever the structure has changed
+        since (an attribute such as ``Ts``, ``lam`` or ``discretization`` set
+        after a run).
+        """
+        key = (type(self).__qualname__, self.structure())
+        if self._law is None or getattr(self, "_law_key", None) != key:
             if key not in _LAWS:
-                _LAWS[key] = self._law_for(self.structure())
-            self._law = _LAWS[key]
+                _LAWS[key] = self._law_for(key[1])
+            self._law, self._law_key = _LAWS[key], key
         return self._law
 
     def __getstate__(self):
         # The law is rebuilt from structure() where it is needed: no CasADi graph in pickles.
-        return {**self.__dict__, "_law": None}
+        return {**self.__dict__, "_law": None, "_law_key": None}
 
     def initial_state(self, y, r) -> np.ndarray:
         """Controller state before the first sample, given the first measurement and reference.
