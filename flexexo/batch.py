@@ -110,10 +110,10 @@ def _dask_map(scheduler, job, blocks):
                          f"'tcp://host:8786' or a distributed.Client, got {scheduler!r}")
     client = Client(scheduler) if own else scheduler
     try:
-        # Sent once to every worker, under a key of its own: a key hashed from the content
-        # would be shared with an earlier call's equal job, whose release can then drop it
-        # under this call's blocks ("lost dependencies").
-        shared = client.scatter(job, broadcast=True, hash=False)
+        # Sent once to every worker, whole and under a key of its own: a dict scattered as
+        # such goes value by value under its own keys ("n", "loop", ...), which an earlier
+        # call's release then drops under this call's blocks ("lost dependencies").
+        [shared] = client.scatter([job], broadcast=True, hash=False)
         futures = [client.submit(_dask_block, shared, b, pure=False) for b in blocks]
         return client.gather(futures)
     finally:
