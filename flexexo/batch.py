@@ -83,9 +83,34 @@ def _batch_block(job, indices):
     return [_batch_run(job, int(i)) for i in indices]
 
 
+def _sendable(summary):
+    """``summary``, raising instead of an exception that could not come back from a worker.
+
+    A worker process sends an exception back pickled; one that does not
+    unpickle (an ``__init__`` with other arguments than its ``args``) would
+    leave the call waiting forever, so it is replaced by a :class:`RuntimeError`
+    naming it. Exceptions that do come back pass through as themselves.
+    """
+    if summary is None:
+        return None
+
+    def call(result):
+        try:
+            return summary(result)
+        except Exception as exc:
+            try:
+                pickle.loads(pickle.dumps(exc, pickle.HIGHEST_PROTOCOL))
+            except Exception:
+                raise RuntimeError(f"summary raised {type(exc).__name__}: {exc} (not picklable, "
+                                   f"so not sent back as itself)") from None
+            raise
+    return call
+
+
 def _block_of(job_id, indices):
     """The runs ``indices`` of the job ``job_id`` of :data:`_JOBS` (in a forked worker)."""
-    return _batch_block(_JOBS[job_id], indices)
+    job = _JOBS[job_id]
+    return _batch_block({**job, "summary": _sendable(job["summary"])}, indices)
 
 
 def _dask_block(job, indices):
@@ -94,7 +119,8 @@ def _dask_block(job, indices):
     The horizon goes into a copy of the job, so blocks run at once in one
     worker's threads share nothing but the read-only job they were sent.
     """
-    return _batch_block({**job, "horizon": _horizon(*job["loop"])}, indices)
+    return _batch_block({**job, "horizon": _horizon(*job["loop"]),
+                         "summary": _sendable(job["summary"])}, indices)
 
 
 def _dask_map(scheduler, job, blocks):
@@ -184,6 +210,10 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
         ``workers`` is not a positive integer, ``summary`` is not callable,
         ``scheduler`` is neither an address nor a Client, or :func:`~flexexo.simulation.simulate`
         would reject an argument.
+    RuntimeError
+        If ``summary`` raises, in a worker process or on a Dask worker, an
+        exception that cannot be pickled and so cannot come back as itself
+        (it is named in the message); other exceptions come back as themselves.
 
     Examples
     --------

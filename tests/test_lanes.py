@@ -322,3 +322,54 @@ def test_a_mutated_controller_runs_its_new_law(change):
     for what, res in (("mutated", mutated), ("fresh", built)):
         assert res.status == python.status == "ok", what
         np.testing.assert_allclose(res.x, python.x, rtol=0, atol=1e-12, err_msg=what)
+
+
+_UNPICKLABLE_SUMMARY = r"""
+import pickle
+import sys
+
+import flexexo as fx
+
+
+class E(Exception):  # pickles, but does not unpickle: __init__ takes two arguments
+    def __init__(self, a, b):
+        super().__init__(a)
+
+
+def summary(res):
+    raise {kind}
+
+
+p = fx.Params.paper()
+plants = [p.replace(m2=p.m2 * f) for f in (1.0, 1.05)]
+try:
+    fx.simulate_batch(plants, fx.PID.paper(), fx.Reference(fx.Sine(-0.26, 0.5), fx.Sine(0.35, 0.5)),
+                      0.1, workers=2, summary=summary)
+except Exception as exc:
+    print(type(exc).__name__ + ": " + str(exc))
+"""
+
+
+@pytest.mark.parametrize("kind, expected", [
+    ("E('bad summary', 2)", "RuntimeError: summary raised E: bad summary (not picklable, so not "
+                            "sent back as itself)"),
+    ("KeyError('gone')", "KeyError: 'gone'")])
+def test_a_summarys_exception_comes_back_from_the_workers(kind, expected):
+    """An exception that cannot be unpickled would hang the pool: it comes back as a
+    RuntimeError naming it; others come back as themselves."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-c", _UNPICKLABLE_SUMMARY.format(kind=kind)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)  # the call and its worker processes
+        proc.communicate()
+        pytest.fail("simulate_batch hung on the summary's exception")
+    assert proc.returncode == 0, err
+    assert out.strip() == expected
