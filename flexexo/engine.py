@@ -451,4 +451,4 @@ def run_batch(horizon: Horizon, xa0, inputs, n: int, P, every: int, bounds,
            written.ctypes.data_as(ctypes.c_void_p), stopped.ctypes.data_as(ctypes.c_void_p))
         if np.all(stopped >= 0):
             break
-    return [(out[i, :written[i]], None if stopped[i] < 0 else int(stopped[i])) for i in range(m)]
+    return [(out[i, :written[i]].copy(), None if stopped[i] < 0 else int(stopped[i])) for i in range(m)]

@@ -373,3 +373,23 @@ def test_a_summarys_exception_comes_back_from_the_workers(kind, expected):
         pytest.fail("simulate_batch hung on the summary's exception")
     assert proc.returncode == 0, err
     assert out.strip() == expected
+
+
+def test_a_summarys_view_keeps_only_its_own_run():
+    """A summary returning a view of its result (``r.x[-1]``) keeps that run's record
+    alive, not the whole block's of runs side by side."""
+    p = fx.Params.paper()
+    plants = _plants(p, 9)
+    got = fx.simulate_batch(plants, fx.STSMC.paper(p), SINES, 1.0, workers=1,
+                            summary=lambda r: r.x[-1])
+    one_run = fx.simulate(plants[0], fx.STSMC.paper(p), SINES, 1.0)
+    record = len(one_run.t) * fx.layouts.RECORD.size * 8
+    roots = []
+    for i, (x_end, plant) in enumerate(zip(got, plants)):
+        np.testing.assert_array_equal(x_end, fx.simulate(plant, fx.STSMC.paper(p), SINES, 1.0).x[-1])
+        root = x_end
+        while root.base is not None:
+            root = root.base
+        assert root.nbytes <= record, f"plant {i}: {root.nbytes} bytes kept for a run of {record}"
+        roots.append(id(root))
+    assert len(set(roots)) == len(plants)
