@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import itertools
 import pickle
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -14,7 +15,8 @@ from flexexo.params import PARAM_NAMES, Params
 from flexexo.sample_graph import _integrator
 from flexexo.simulation import (_check, _check_memory, _check_start, _default_substeps,
                                 _disturbances, _finish, _horizon, _initial_augmented_state,
-                                _Inputs, _meta, _record_every, _Recording, _settings_vector)
+                                _compile_flag, _Inputs, _meta, _record_every, _Recording,
+                                _settings_vector)
 
 __all__ = ["simulate_batch"]
 
@@ -206,7 +208,8 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
     Raises
     ------
     ValueError
-        If ``plants`` is empty, ``method`` or an unknown keyword is given,
+        If ``plants`` is not a sequence of Params or is empty, ``method`` or
+        an unknown keyword is given,
         ``workers`` is not a positive integer, ``summary`` is not callable,
         ``scheduler`` is neither an address nor a Client, or :func:`~flexexo.simulation.simulate`
         would reject an argument.
@@ -232,9 +235,16 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
     """
     import multiprocessing
 
+    if isinstance(plants, (Params, str, bytes)) or not isinstance(plants, Iterable):
+        raise ValueError(f"plants: expected a sequence of flexexo.Params, got "
+                         f"{type(plants).__name__}")
     plants = list(plants)
     if not plants:
         raise ValueError("plants: expected at least one Params, got an empty sequence")
+    for i, plant in enumerate(plants):  # every entry, before anything uses one
+        if not isinstance(plant, Params):
+            raise ValueError(f"plants: expected a sequence of flexexo.Params, got "
+                             f"{type(plant).__name__} at index {i}")
     if "method" in kwargs:
         raise ValueError("method: simulate_batch always runs the compiled path")
     allowed = {"x0", "substeps", "sensor", "friction", "disturbances", "tau_max", "bounds",
@@ -246,6 +256,10 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
         raise ValueError(f"workers: expected a positive integer, got {workers!r}")
     if summary is not None and not callable(summary):
         raise ValueError(f"summary: expected a callable taking a SimulationResult, got {summary!r}")
+    if isinstance(scheduler, str) and not scheduler.strip():
+        raise ValueError(f"scheduler: expected a Dask scheduler address such as "
+                         f"'tcp://host:8786' or a distributed.Client, got {scheduler!r}")
+    compile = _compile_flag(kwargs.get("compile", True))
     friction = kwargs.get("friction")
     integrator = _integrator(kwargs.get("integrator"), friction is not None)
     substeps = _default_substeps(kwargs.get("substeps"), friction, integrator)
@@ -257,10 +271,6 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
                                              kwargs.get("sensor"), friction, kwargs.get("tau_max"),
                                              kwargs.get("x0"), "compiled",
                                              kwargs.get("bounds", (50.0, 500.0)))
-    for i, plant in enumerate(plants):
-        if not isinstance(plant, Params):
-            raise ValueError(f"plants: expected a sequence of flexexo.Params, got "
-                             f"{type(plant).__name__} at index {i}")
     n = int(round(T_ / Ts))
     if summary is None:
         _check_memory(n * len(plants), every, Ts)
@@ -284,7 +294,7 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
         P[at] = plant.to_vector()
         Ps.append(P)
         metas.append({**base_meta, "plant": plant.to_dict(), "x0": x.tolist()})
-    loop = (controller, Ts, substeps, kwargs.get("compile", True), friction is not None,
+    loop = (controller, Ts, substeps, compile, friction is not None,
             sensor.estimator(), integrator)
     inputs = (reference, Ts, n, sensor, disturbances)
     U = _Inputs(*inputs)(0, n) if n * layouts.INPUT.size * 8 <= _SHARED_INPUT_BYTES else None

@@ -212,6 +212,13 @@ def _record_every(record_every) -> int:
     return int(record_every)
 
 
+def _compile_flag(compile) -> bool:
+    """``compile``, which must be a bool (a string such as ``"no"`` would read as true)."""
+    if not isinstance(compile, (bool, np.bool_)):
+        raise ValueError(f"compile: expected a bool, got {compile!r}")
+    return bool(compile)
+
+
 def _check(plant, controller, reference, T, substeps, sensor, friction, tau_max, x0, method,
            bounds):
     if not isinstance(plant, Params):
@@ -223,7 +230,8 @@ def _check(plant, controller, reference, T, substeps, sensor, friction, tau_max,
     T = v.positive(T, "T")
     if T < controller.Ts:
         raise ValueError(f"T: expected a horizon of at least one sample time Ts = {controller.Ts}, got {T}")
-    if not isinstance(substeps, (int, np.integer)) or substeps < 1:
+    if isinstance(substeps, (bool, np.bool_)) or not isinstance(substeps, (int, np.integer)) \
+            or substeps < 1:
         raise ValueError(f"substeps: expected a positive integer, got {substeps!r}")
     if sensor is not None and not isinstance(sensor, Sensor):
         raise ValueError(f"sensor: expected a flexexo Sensor, got {type(sensor).__name__}")
@@ -405,6 +413,7 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
     >>> bool(np.degrees(np.abs(res.error[late])).max() < 0.5)
     True
     """
+    compile = _compile_flag(compile)
     integrator = _integrator(integrator, friction is not None)
     default_integrator = integrator == _integrator(None, friction is not None)
     substeps = _default_substeps(substeps, friction, integrator)

@@ -174,6 +174,9 @@ def test_batch_equals_single_runs(paper_params, istsmc, sine, rng):
     ({"T": -1.0}, "T: expected a positive number"),
     ({"x0": np.zeros(7)}, r"x0: expected shape \(8,\), got shape \(7,\)"),
     ({"substeps": 0}, "substeps: expected a positive integer"),
+    ({"substeps": True}, "substeps: expected a positive integer, got True"),
+    ({"compile": "no"}, "compile: expected a bool, got 'no'"),
+    ({"compile": None}, "compile: expected a bool, got None"),
     ({"method": "euler"}, r"method: expected one of \['compiled', 'python'\]"),
     ({"tau_max": -1.0}, "tau_max: expected positive limits"),
 ])
@@ -191,6 +194,26 @@ def test_bad_sensor_and_friction():
         fx.Sensor(velocity="kalman")
     with pytest.raises(ValueError, match="Fs: expected Fs >= Fc"):
         fx.Friction(Fc=0.1, Fs=0.05)
+
+
+@pytest.mark.parametrize("plants, kw, msg", [
+    (None, {}, r"^plants: expected a sequence of flexexo.Params, got NoneType$"),
+    ("paper", {}, r"^plants: expected a sequence of flexexo.Params, got Params$"),
+    ([1.0, "paper"], {}, r"^plants: expected a sequence of flexexo.Params, got float at index 0$"),
+    (["paper", None], {}, r"^plants: expected a sequence of flexexo.Params, got NoneType at index 1$"),
+    (["paper"], {"compile": "no"}, "^compile: expected a bool, got 'no'"),
+    (["paper"], {"compile": None}, "^compile: expected a bool, got None"),
+    (["paper"], {"substeps": True}, "^substeps: expected a positive integer, got True"),
+    (["paper"], {"scheduler": ""}, "^scheduler: expected a Dask scheduler address"),
+    (["paper"], {"workers": 0}, "^workers: expected a positive integer, got 0"),
+])
+def test_bad_batch_arguments(paper_params, istsmc, sine, plants, kw, msg):
+    if plants == "paper":
+        plants = paper_params
+    elif plants is not None:
+        plants = [paper_params if pl == "paper" else pl for pl in plants]
+    with pytest.raises(ValueError, match=msg):
+        fx.simulate_batch(plants, istsmc, sine, 0.1, workers=kw.pop("workers", 1), **kw)
 
 
 def test_batch_rejects_unknown_keyword(paper_params, istsmc, sine):
