@@ -19,8 +19,12 @@ distributed = pytest.importorskip("distributed", reason="dask.distributed is not
 def client():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
+        # loopback only, no dashboard, and the scheduler's HTTP server on any free port (by
+        # default it takes 8787, and fails when something else holds it)
         cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                           host="127.0.0.1", dashboard_address=None)
+                                           host="127.0.0.1", dashboard_address=None,
+                                           scheduler_kwargs={"dashboard": False,
+                                                             "dashboard_address": "127.0.0.1:0"})
         c = distributed.Client(cluster)
     yield c
     c.close()
