@@ -15,16 +15,20 @@ import flexexo as fx
 distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed")
 
 
+def _local_cluster(n_workers, threads_per_worker):
+    """A cluster on the loopback interface, without dashboard, its scheduler's HTTP server on
+    any free port (by default it takes 8787, and fails when something else holds it)."""
+    return distributed.LocalCluster(n_workers=n_workers, threads_per_worker=threads_per_worker,
+                                    processes=True, host="127.0.0.1", dashboard_address=None,
+                                    scheduler_kwargs={"dashboard": False,
+                                                      "dashboard_address": "127.0.0.1:0"})
+
+
 @pytest.fixture(scope="module")
 def client():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        # loopback only, no dashboard, and the scheduler's HTTP server on any free port (by
-        # default it takes 8787, and fails when something else holds it)
-        cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                           host="127.0.0.1", dashboard_address=None,
-                                           scheduler_kwargs={"dashboard": False,
-                                                             "dashboard_address": "127.0.0.1:0"})
+        cluster = _local_cluster(n_workers=2, threads_per_worker=1)
         c = distributed.Client(cluster)
     yield c
     c.close()
@@ -80,12 +84,7 @@ def test_dask_workers_of_two_threads_keep_each_blocks_job():
     local = fx.simulate_batch(arms, ctrl, ref, T=1.0, workers=1, summary=summary)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        # The module's cluster holds the HTTP server's default port: this one takes any free
-        # port of the loopback interface, still with no dashboard.
-        cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True,
-                                           host="127.0.0.1", dashboard_address=None,
-                                           scheduler_kwargs={"dashboard": False,
-                                                             "dashboard_address": "127.0.0.1:0"})
+        cluster = _local_cluster(n_workers=1, threads_per_worker=2)
         c = distributed.Client(cluster)
     try:
         for attempt in range(3):
