@@ -16,8 +16,11 @@ process:
 * python-control's discrete interconnection (skipped with a message when
   python-control is missing);
 * ``simulate_batch`` of perturbed plants on both cores, returning a summary,
-  and in this process alone (its plants run eight at a time on the vector
-  lanes; its runs must equal single runs bit for bit).
+  and in this process alone (its plants run ``flexexo.lanes.LANES`` at a time
+  on the vector lanes; its runs must equal single runs bit for bit). Each
+  batch is timed three times and the best is kept, as the single runs are;
+  the C reference is timed again beside the batches, so that the batch's
+  rate per core can be read against a C run's rate under the same load.
 
 It prints each time, each ratio, each contender's agreement with flexexo,
 and the scaling of flexexo's warm time in T, in substeps and in batch size.
@@ -228,7 +231,9 @@ def measure(quick: bool) -> dict:
     new horizon) and ``t_fx_same_T`` (warm, that horizon), medians over five new
     horizons [s]; ``diff`` (a dict:
     contender → largest joint-angle difference from flexexo [rad]); ``batch_n``,
-    ``t_batch`` [s], ``batch_rate`` [runs/s per core]; ``scaling`` (a list of
+    ``t_batch`` [s, best of three], ``t_c_batch`` (the C reference timed beside the
+    batches) [s], ``batch_rate`` [runs/s per core], ``batch_rate_1`` [runs/s in this
+    process]; ``scaling`` (a list of
     ``(what, value, seconds)``).
     """
     T = 1.0 if quick else 20.0
@@ -275,15 +280,20 @@ def measure(quick: bool) -> dict:
     plants = _plants(p, m["batch_n"])
     last = lambda r: r.x[-1, 0:2].tolist()  # noqa: E731 -- what the batch returns
     fx.simulate_batch(plants[:CORES], ctrl, ref, T, workers=CORES, summary=last)
-    t0 = time.perf_counter()
-    fx.simulate_batch(plants, ctrl, ref, T, workers=CORES, summary=last)
-    m["t_batch"] = time.perf_counter() - t0
+    batch_repeats = 1 if quick else 3
+    t_c_beside = []  # the C reference under the load the batches see
+    t_batch = []
+    for _ in range(batch_repeats):
+        t_c_beside.append(_best(lambda: cref.run(p, ctrl, ref, T), 5))
+        t_batch.append(_best(lambda: fx.simulate_batch(plants, ctrl, ref, T, workers=CORES,
+                                                       summary=last), 1))
+    m["t_batch"], m["t_c_batch"] = min(t_batch), min(t_c_beside)
     m["batch_rate"] = m["batch_n"] / m["t_batch"] / CORES
     # One core, no worker processes: the lanes' own rate, against the C reference's runs/s.
     one = plants[: max(CORES, m["batch_n"] // 4)]
-    t0 = time.perf_counter()
-    firsts = fx.simulate_batch(one, ctrl, ref, T, workers=1, summary=last)
-    m["batch_rate_1"] = len(one) / (time.perf_counter() - t0)
+    m["batch_rate_1"] = len(one) / _best(
+        lambda: fx.simulate_batch(one, ctrl, ref, T, workers=1, summary=last), batch_repeats)
+    firsts = fx.simulate_batch(one[:3], ctrl, ref, T, workers=1, summary=last)
     # a batch's runs are its plants' single runs, bit for bit
     m["batch_same"] = all(firsts[i] == last(fx.simulate(one[i], ctrl, ref, T)) for i in range(3))
 
@@ -342,10 +352,12 @@ def main(argv=None) -> int:
         print(f"python-control             : {_ms(m['t_control'])}   "
               f"{m['t_control'] / t_fx:8.0f}x flexexo")
     print(f"batch of {m['batch_n']} runs, {CORES} cores : {m['t_batch']:9.2f} s   "
-          f"{m['batch_rate']:.0f} runs/s per core (target >= {TARGET_BATCH_RATE:g})")
+          f"{m['batch_rate']:.0f} runs/s per core (target >= {TARGET_BATCH_RATE:g}), "
+          f"{m['batch_rate'] * m['t_c_batch']:.2f}x the C reference's "
+          f"{1 / m['t_c_batch']:.0f} runs/s timed beside it")
     print(f"batch in this process      : {m['batch_rate_1']:9.0f} runs/s, "
-          f"{m['batch_rate_1'] * m['t_c']:.1f}x the C reference's {1 / m['t_c']:.0f} runs/s; "
-          f"its runs {'equal' if m['batch_same'] else 'DIFFER FROM'} single runs bit for bit")
+          f"{m['batch_rate_1'] * m['t_c_batch']:.1f}x the C reference's {1 / m['t_c_batch']:.0f} "
+          f"runs/s; its runs {'equal' if m['batch_same'] else 'DIFFER FROM'} single runs bit for bit")
     for what, value, secs in m["scaling"]:
         print(f"scaling: {what} = {value:g}: {_ms(secs)}")
     for name, d in m["diff"].items():

@@ -36,7 +36,9 @@ CFLAGS = ("-O2", "-ffp-contract=off", "-fno-semantic-interposition", "-fPIC", "-
 LIBS = ("-lm",)
 #: Added for code meant to be vectorized (the batch's lanes): the CPU's own vector width.
 #: Such a library runs only on CPUs like this one, so the key names the CPU's target flags.
-VECTOR_CFLAGS = ("-O3", "-march=native", "-mprefer-vector-width=512")
+#: -fno-trapping-math: without it gcc keeps ``floor`` scalar (one call per lane), since the
+#: vector rounding might raise the inexact flag; values are the same, and no flag is read.
+VECTOR_CFLAGS = ("-O3", "-march=native", "-mprefer-vector-width=512", "-fno-trapping-math")
 #: Added for the single-run loop: this CPU's instructions (``floor`` inline, for one), the
 #: same floats as without them (no fused multiply-add either way).
 NATIVE_CFLAGS = ("-march=native",)

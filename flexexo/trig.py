@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-__all__ = ["MAX_ANGLE_BOUND", "sin", "cos"]
+__all__ = ["MAX_ANGLE_BOUND", "sin", "cos", "sincos"]
 
 #: rad: the largest angle bound a run may set, inside which the sine and cosine are accurate.
 MAX_ANGLE_BOUND = 1e6
@@ -65,6 +65,34 @@ def _odd(q):
     return ca.logic_or(q == 1.0, q == -1.0)
 
 
+def _quadrant(y, q):
+    """``(sin x, cos x)`` from the reduced angle ``y`` and the quadrant ``q`` of :func:`_reduce`."""
+    ks, kc, odd = _ksin(y), _kcos(y), _odd(q)
+    vs = ca.if_else(odd, kc, ks)
+    vc = ca.if_else(odd, ks, kc)
+    return (ca.if_else(ca.logic_or(q == -2.0, q == -1.0), -vs, vs),
+            ca.if_else(ca.logic_or(q == 1.0, q == -2.0), -vc, vc))
+
+
+def sincos(x):
+    """``(sin(x), cos(x))`` of a CasADi expression, from one reduction and one pair of kernels.
+
+    Each is the same float as :func:`sin` and :func:`cos` give alone (the
+    same operations on the same values); sharing them saves about half the
+    operations where both are needed (99 instead of 149), as in the model's Functions.
+
+    Parameters
+    ----------
+    x : casadi.SX or casadi.MX
+        Angle [rad].
+
+    Returns
+    -------
+    (casadi.SX, casadi.SX) or (casadi.MX, casadi.MX)
+    """
+    return _quadrant(*_reduce(x))
+
+
 def sin(x):
     """``sin(x)`` of a CasADi expression, from arithmetic alone (see the module's docstring).
 
@@ -77,9 +105,7 @@ def sin(x):
     -------
     casadi.SX or casadi.MX
     """
-    y, q = _reduce(x)
-    v = ca.if_else(_odd(q), _kcos(y), _ksin(y))
-    return ca.if_else(ca.logic_or(q == -2.0, q == -1.0), -v, v)
+    return sincos(x)[0]
 
 
 def cos(x):
@@ -94,6 +120,4 @@ def cos(x):
     -------
     casadi.SX or casadi.MX
     """
-    y, q = _reduce(x)
-    v = ca.if_else(_odd(q), _ksin(y), _kcos(y))
-    return ca.if_else(ca.logic_or(q == 1.0, q == -2.0), -v, v)
+    return sincos(x)[1]

@@ -46,7 +46,7 @@ def test_quick_benchmark_runs(capsys):
 def _measurements(**changes):
     """Made-up measurements that meet every target (no timing is taken), then ``changes``."""
     m = {"T": 20.0, "samples": 2000, "t_fx": 1e-3, "t_c": 1e-3, "t_first": 1e-3,
-         "t_fx_same_T": 1e-3, "t_py": 0.2, "t_scipy": 0.3, "t_control": None,
+         "t_fx_same_T": 1e-3, "t_c_batch": 1e-3, "t_py": 0.2, "t_scipy": 0.3, "t_control": None,
          "diff": {"C reference": 0.0, "scipy DOP853": 0.0}, "batch_n": 2000,
          "t_batch": 2000 / (2 * bench.CORES * bench.TARGET_BATCH_RATE), "scaling": [],
          "batch_rate_1": 2 * bench.TARGET_BATCH_RATE, "batch_same": True}

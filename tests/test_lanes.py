@@ -107,6 +107,32 @@ def test_trig_is_the_same_float_on_the_vm_in_scalar_c_and_on_vector_lanes(trig_p
     assert all(np.isnan(v[-lanes.LANES:-lanes.LANES + 3]).all() for v in want)
 
 
+def test_sincos_is_the_same_float_as_sin_and_cos_alone():
+    x = ca.SX.sym("x")
+    both = ca.Function("both", [x], list(trig.sincos(x)))
+    alone = _trig_function()
+    xs = np.concatenate([_arguments()[::7], [0.0, -0.0, np.inf, np.nan]]).reshape(1, -1)
+    for a, b in zip(both.map(xs.size)(xs), alone.map(xs.size)(xs)):
+        assert np.array(a).tobytes() == np.array(b).tobytes()
+    # one reduction (two floors) and one pair of kernels serve both
+    assert _count(both, ca.OP_FLOOR) == 2 < _count(alone, ca.OP_FLOOR)
+    assert both.n_instructions() < 0.7 * alone.n_instructions()  # 99 against 149
+
+
+def _count(f, op):
+    return sum(f.instruction_id(k) == op for k in range(f.n_instructions()))
+
+
+def test_the_model_reduces_each_distinct_angle_once():
+    """The arm's trigonometry has three angles, q1, q2 and q1 + q2 (the model's sines and
+    cosines of one angle share their reduction): the plant takes three reductions, the
+    mass matrix one (cos q2)."""
+    from flexexo.model import casadi_function
+    assert _count(casadi_function("plant_rhs"), ca.OP_FLOOR) == 2 * 3
+    assert _count(casadi_function("equivalent_control"), ca.OP_FLOOR) == 2 * 3
+    assert _count(casadi_function("mass_matrix"), ca.OP_FLOOR) == 2 * 1
+
+
 def test_generated_model_has_no_libm_trigonometry():
     src = (Path(fx.__file__).parent / "generated" / "model.c").read_text()
     assert not re.search(r"\b(sin|cos)\(", src)
@@ -163,11 +189,11 @@ SINES = fx.Reference(fx.Sine(-0.26, 0.5), fx.Sine(0.35, 0.5))
 
 def test_batch_on_lanes_equals_single_runs_with_a_diverging_plant():
     p = fx.Params.paper()
-    plants = _plants(p, 11)  # one full group of eight and three in the last
+    plants = _plants(p, lanes.LANES + 3)  # one full group and three in the last
     plants[5] = dataclasses.replace(p, m2=p.m2 * 3.0)  # Table 2's gains lose this arm
     batch = _assert_batch_is_single(plants, fx.ISTSMC.paper(p), SINES, 3.0)
     statuses = [r.status for r in batch]
-    assert statuses[5] == "diverged" and statuses.count("ok") == 10
+    assert statuses[5] == "diverged" and statuses.count("ok") == len(plants) - 1
 
 
 @pytest.mark.parametrize("kind", ["PID", "STSMC", "ISTSMC-implicit"])
