@@ -294,8 +294,7 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
         P[at] = plant.to_vector()
         Ps.append(P)
         metas.append({**base_meta, "plant": plant.to_dict(), "x0": x.tolist()})
-    loop = (controller, Ts, substeps, compile, friction is not None,
-            sensor.estimator(), integrator)
+    loop = (controller, substeps, compile, friction is not None, sensor.estimator(), integrator)
     inputs = (reference, Ts, n, sensor, disturbances)
     U = _Inputs(*inputs)(0, n) if n * layouts.INPUT.size * 8 <= _SHARED_INPUT_BYTES else None
     job = dict(loop=loop, n=n, xa0=xa0s, P=Ps, meta=metas, U=U, inputs=inputs, every=every,

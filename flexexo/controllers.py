@@ -71,12 +71,14 @@ class Controller:
     n_state = 0
 
     def constants(self) -> np.ndarray:
-        """The numbers the law needs (gains, nominal parameters), as one vector.
+        """The numbers the law needs (gains, nominal parameters, the sample time), as one vector.
 
         Returns
         -------
         numpy.ndarray, shape (n_k,)
-            The law's input ``k``; its layout is given by each subclass.
+            The law's input ``k``; its layout is given by each subclass, and
+            it ends with ``Ts`` [s], so that one compiled law serves every
+            sample time (the simulation loop reads the sample time there too).
         """
         raise NotImplementedError
 
@@ -115,7 +117,7 @@ class Controller:
         Built from :meth:`structure` alone and shared by every controller of that
         structure, so a compiled loop keyed by ``structure()`` can never run
         another law. It is looked up again whenever the structure has changed
-        since (an attribute such as ``Ts``, ``lam`` or ``discretization`` set
+        since (an attribute such as ``Tf``, ``lam`` or ``discretization`` set
         after a run).
         """
         key = (type(self).__qualname__, self.structure())
@@ -245,9 +247,10 @@ class PID(Controller):
     Notes
     -----
     :meth:`constants` is ``[kp, ki, kd]`` (6 numbers), followed by the
-    parameter vector of ``gravity`` (15) when given and then that of
-    ``model`` (15) when given; the models' values are therefore inputs of the
-    law, not part of :meth:`structure`, as for the sliding-mode controllers.
+    parameter vector of ``gravity`` (15) when given, then that of
+    ``model`` (15) when given, then ``Ts``; the models' values and the sample
+    time are therefore inputs of the law, not part of :meth:`structure`, as
+    for the sliding-mode controllers.
     ``diag`` is ``[e, I]`` with ``e`` the error the PID acts on (joint or
     motor angle) [rad] and ``I`` its integral [rad·s].
 
@@ -256,7 +259,7 @@ class PID(Controller):
     >>> from flexexo import Params
     >>> pid = PID(2.0, 1.0, 0.1, Ts=0.01, gravity=Params.paper(), form="ideal")
     >>> pid.structure()
-    ('pid', 0.01, 0.01, inf, 'joint', 'ideal', True)
+    ('pid', 0.01, inf, 'joint', 'ideal', True)
     >>> round(float(pid.step(0.0, [0.0] * 8, [0.1, 0.0] + [0.0] * 8)[0]), 4)  # 2·0.1 + G1(0)
     12.6391
     """
@@ -368,6 +371,7 @@ class PID(Controller):
             parts.append(self.gravity.to_vector())
         if self.model is not None:
             parts.append(self.model.to_vector())
+        parts.append([self.Ts])
         return np.concatenate(parts)
 
     def settings(self):
@@ -380,23 +384,23 @@ class PID(Controller):
     def structure(self):
         # The models' values are in constants(); only their presence shapes the graph
         # (and a model is present exactly when feedback == "motor").
-        return (self.kind, self.Ts, self.Tf, self.tau_max, self.feedback, self.form,
+        return (self.kind, self.Tf, self.tau_max, self.feedback, self.form,
                 self.gravity is not None)
 
     @staticmethod
     def _law_for(structure):
-        _, Ts, Tf, lim, feedback, form, with_gravity = structure
+        _, Tf, lim, feedback, form, with_gravity = structure
         n_p = len(PARAM_NAMES) if with_gravity else 0
-        n_k = 6 + n_p + (len(PARAM_NAMES) if feedback == "motor" else 0)
+        n_k = 6 + n_p + (len(PARAM_NAMES) if feedback == "motor" else 0) + 1
         xc, y, r, k = ca.SX.sym("xc", 6), ca.SX.sym("y", 8), ca.SX.sym("r", 10), ca.SX.sym("k", n_k)
-        kp, ki, kd = k[0:2], k[2:4], k[4:6]
+        kp, ki, kd, Ts = k[0:2], k[2:4], k[4:6], k[n_k - 1]
         integ, dfilt, e_prev = xc[0:2], xc[2:4], xc[4:6]
         grav = casadi_function("gravity_vector")
         at_rest = lambda q: ca.vertcat(q, ca.SX.zeros(6))  # gravity_vector takes a full state
         if feedback == "joint":
             e = r[0:2] - y[0:2]
         else:
-            pm = k[6 + n_p:]
+            pm = k[6 + n_p:n_k - 1]
             stiffness = ca.vertcat(pm[PARAM_NAMES.index("K1")], pm[PARAM_NAMES.index("K2")])
             theta_r = r[0:2] + grav(at_rest(r[0:2]), pm) / stiffness
             e = theta_r - y[4:6]
@@ -476,12 +480,13 @@ class SuperTwisting(Controller):
     Notes
     -----
     :meth:`constants` is ``[c1, c2, c3, k1, k2]``, then the parameter
-    vector of ``model`` (15), then ``[λ, p]`` (the proportional exponent);
-    ``diag`` is ``[s1, s2, z1, z2]``, with ``z`` the integral state before
-    the sample's update. The explicit law (``"euler"``) reads λ and p from
-    these constants, so one compiled law serves every λ; the implicit laws
-    are built for their λ (the number of solver steps depends on it) and
-    leave those two entries unread.
+    vector of ``model`` (15), then ``[λ, p, Ts]`` (the proportional exponent,
+    the sample time); ``diag`` is ``[s1, s2, z1, z2]``, with ``z`` the
+    integral state before the sample's update. Every law reads ``Ts`` from
+    these constants, and the explicit law (``"euler"``) λ and p too, so one
+    compiled law serves every λ and every sample time; the implicit laws are
+    built for their λ (the number of solver steps depends on it) and leave
+    λ and p unread.
     """
 
     kind = "smc"
@@ -507,7 +512,7 @@ class SuperTwisting(Controller):
 
     def constants(self):
         return np.concatenate([self.c, [self.k1, self.k2], self.model.to_vector(),
-                               [self.lam, self.exponent]])
+                               [self.lam, self.exponent, self.Ts]])
 
     def settings(self):
         return {"kind": self.kind, "c": self.c.tolist(), "k1": self.k1, "k2": self.k2,
@@ -516,22 +521,22 @@ class SuperTwisting(Controller):
 
     def structure(self):
         if self.discretization == "euler":  # λ and p are inputs of the explicit law
-            return (self.kind, self.Ts, None, None, "euler")
-        return (self.kind, self.Ts, self.lam, self.exponent, self.discretization)
+            return (self.kind, None, None, "euler")
+        return (self.kind, self.lam, self.exponent, self.discretization)
 
     @staticmethod
     def _law_for(structure):
-        kind, Ts, lam, exponent, discretization = structure
+        kind, lam, exponent, discretization = structure
         n_p = len(PARAM_NAMES)
         xc, y, r, k = (ca.SX.sym("xc", 2), ca.SX.sym("y", 8), ca.SX.sym("r", 10),
-                       ca.SX.sym("k", 7 + n_p))
-        c, k1, k2, p = k[0:3], k[3], k[4], k[5:5 + n_p]
+                       ca.SX.sym("k", 8 + n_p))
+        c, k1, k2, p, Ts = k[0:3], k[3], k[4], k[5:5 + n_p], k[7 + n_p]
         z = xc
         s = casadi_function("sliding_variable")(y, r, c, p)
         # ṡ = u_m for the nominal model; the discretization says how u_m and z⁺ follow from s, z
         if discretization == "euler":
             # the same expression as update("euler", ...), with λ and p symbols
-            u_m, z_next = _update(_Casadi, "euler", s, z, float(Ts), k1, k2, k[5 + n_p], k[6 + n_p])
+            u_m, z_next = _update(_Casadi, "euler", s, z, Ts, k1, k2, k[5 + n_p], k[6 + n_p])
         else:
             u_m, z_next = update(discretization, s, z, Ts, k1, k2, lam, exponent)
         tau = casadi_function("equivalent_control")(y, r, c, u_m, p)

@@ -291,7 +291,8 @@ def _update(xp, discretization, s, z, Ts, k1, k2, lam, exponent):
 
 def _check(discretization, Ts, lam, exponent, arrays=False):
     v.choice(discretization, "discretization", set(DISCRETIZATIONS))
-    v.positive(Ts, "Ts")
+    if not isinstance(Ts, (ca.SX, ca.MX)):  # a symbol is an input of a controller's graph
+        v.positive(Ts, "Ts")
     if arrays:
         lam = v.all_finite(v.as_array(lam, "lam"), "lam")
         bad = np.any((lam < -0.5) | (lam >= 0.0))
@@ -313,8 +314,9 @@ def update(discretization: str, s, z, Ts: float, k1, k2, lam, exponent: float | 
     s, z : array_like or casadi.SX
         Sliding variable and integral state at the sample (any broadcastable
         shapes; CasADi symbols build the controller's graph).
-    Ts : float
-        Sample time [s], positive.
+    Ts : float or casadi.SX
+        Sample time [s], positive (a CasADi symbol builds a graph with the
+        sample time as an input, as the controllers' laws do).
     k1, k2 : array_like or casadi.SX
         Gains of the law, positive.
     lam : float or array_like
@@ -344,10 +346,11 @@ def update(discretization: str, s, z, Ts: float, k1, k2, lam, exponent: float | 
     >>> float(1e-4 + 0.01 * u), float(z_next)
     (0.0, -0.01)
     """
-    symbolic = any(isinstance(x, (ca.SX, ca.MX)) for x in (s, z, k1, k2))
+    symbolic = any(isinstance(x, (ca.SX, ca.MX)) for x in (s, z, Ts, k1, k2))
     lam, exponent = _check(discretization, Ts, lam, exponent, arrays=not symbolic)
     if symbolic:
-        return _update(_Casadi, discretization, s, z, float(Ts), k1, k2, lam, exponent)
+        h = Ts if isinstance(Ts, (ca.SX, ca.MX)) else float(Ts)
+        return _update(_Casadi, discretization, s, z, h, k1, k2, lam, exponent)
     s, z, k1, k2 = (v.as_array(val, n) for n, val in (("s", s), ("z", z), ("k1", k1), ("k2", k2)))
     with np.errstate(all="ignore"):
         u, z_next = _update(_Numpy, discretization, s, z, float(Ts), k1, k2, lam, exponent)

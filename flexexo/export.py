@@ -470,7 +470,8 @@ extern "C" {{
 #define {U}_WORK_IW {max(1, s.sizes['IW'])}
 #define {U}_WORK_W {max(1, s.sizes['W'])}
 
-/* Sample time the law was built for [s]: step must be called at this period. */
+/* Sample time the law was built for [s]: step must be called at this period. It is also
+ * the last constant k[{U}_N_K - 1], which the law reads. */
 #define {U}_TS {_c_double(s.Ts)}
 
 /* Return codes of init and step */

@@ -152,13 +152,14 @@ def gain_scaled_constants(pid: PID, factor: float) -> np.ndarray:
     -------
     ndarray
         The constants vector: kp, ki, kd times ``factor`` in the parallel
-        form, kp alone in the ideal form; the model parameters unchanged.
+        form, kp alone in the ideal form; the model parameters and the
+        sample time (the last entry) unchanged.
 
     Examples
     --------
     >>> pid = PID([1.0, 2.0], 3.0, 4.0, Ts=0.01, form="ideal")
     >>> gain_scaled_constants(pid, -2.0).tolist()
-    [-2.0, -4.0, 3.0, 3.0, 4.0, 4.0]
+    [-2.0, -4.0, 3.0, 3.0, 4.0, 4.0, 0.01]
     """
     _check_pid(pid)
     factor = v.finite(factor, "factor")

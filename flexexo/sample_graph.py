@@ -160,11 +160,15 @@ def _unrolled(substeps: int, integrator: str) -> bool:
     return substeps * _STEPS[integrator][1] <= 4 * UNROLL_MAX
 
 
-def _substep_function(Ts: float, substeps: int, with_friction: bool,
-                      unroll: int = 1, integrator: str = "rk4") -> ca.Function:
-    """``unroll`` steps of ``Ts / substeps`` of ``integrator`` (a name) of the plant under a held torque."""
+def _substep_function(substeps: int, with_friction: bool, unroll: int = 1,
+                      integrator: str = "rk4") -> ca.Function:
+    """``unroll`` steps of ``Ts / substeps`` of ``integrator`` (a name) of the plant under a held torque.
+
+    ``step(x, tau, w, p, fric, Ts) -> x_next``: the sample time is an input, so one
+    graph (and one compiled loop) serves every ``Ts``.
+    """
     x, tau, w = ca.SX.sym("x", 8), ca.SX.sym("tau", 2), ca.SX.sym("w", 4)
-    p, fr = ca.SX.sym("p", N_P), ca.SX.sym("fric", 10)
+    p, fr, Ts = ca.SX.sym("p", N_P), ca.SX.sym("fric", 10), ca.SX.sym("Ts")
     plant = casadi_function("plant_rhs")
 
     def f(xs):
@@ -174,7 +178,13 @@ def _substep_function(Ts: float, substeps: int, with_friction: bool,
         return plant(xs, tau, w - ca.vertcat(0, 0, tf), p)
 
     step = _STEPS[integrator][0]
-    return ca.Function("substep", [x, tau, w, p, fr], [step(f, x, Ts / substeps, unroll)])
+    return ca.Function("substep", [x, tau, w, p, fr, Ts], [step(f, x, Ts / substeps, unroll)])
+
+
+def _at_sample_time(step: ca.Function, Ts: float) -> ca.Function:
+    """``step`` of :func:`_substep_function` with its sample time fixed at ``Ts``."""
+    args = [ca.SX.sym(step.name_in(i), step.sparsity_in(i)) for i in range(step.n_in() - 1)]
+    return ca.Function(step.name(), args, [step(*args, Ts)], step.name_in()[:-1], step.name_out())
 
 
 def zoh_step(Ts: float, substeps: int | None = None, friction: bool = False,
@@ -206,13 +216,16 @@ def zoh_step(Ts: float, substeps: int | None = None, friction: bool = False,
     Ts = v.positive(Ts, "Ts")
     integrator = _integrator(integrator, bool(friction))
     substeps = _substeps(substeps, bool(friction), integrator)
-    return _substep_function(Ts, substeps, bool(friction), substeps, integrator)
+    return _at_sample_time(_substep_function(substeps, bool(friction), substeps, integrator), Ts)
 
 
-def _sample_function(controller: Controller, Ts: float, substeps: int,
-                     with_friction: bool = True, estimator=None,
-                     integrator: str | None = None) -> ca.Function:
+def _sample_function(controller: Controller, substeps: int, with_friction: bool = True,
+                     estimator=None, integrator: str | None = None) -> ca.Function:
     """``sample(xa, u, P) -> (xa_next, rec)`` for one controller period.
+
+    The sample time is not part of the graph: the law, the rate estimator and
+    the integration read it from ``P`` (the controller's constants end with
+    it), so one graph serves every ``Ts`` of a controller's structure.
 
     The vectors follow :mod:`flexexo.layouts`: ``xa`` is
     :func:`~flexexo.layouts.augmented`, ``u`` a row of
@@ -242,6 +255,8 @@ def _sample_function(controller: Controller, Ts: float, substeps: int,
     a_sym, res_sym, n_sym = ca.SX.sym("a", 4), ca.SX.sym("res", 4), ca.SX.sym("n", 4)
     quant = ca.Function("quantize", [a_sym, n_sym, res_sym], [_quantize(a_sym + n_sym, res_sym, ca)])
     meas = quant(ca.vertcat(x[0:2], x[4:6]), noise, res)
+    # The sample time is the controller's last constant (Controller.constants).
+    Ts = kc[kc.numel() - 1]
     zest_next, est_rates = est.update(zest, meas, Ts, xp=ca)
     rates = ca.if_else(diff_flag > 0, est_rates, ca.vertcat(x[2:4], x[6:8]))
     y = ca.vertcat(meas[0:2], rates[0:2], meas[2:4], rates[2:4])
@@ -249,12 +264,13 @@ def _sample_function(controller: Controller, Ts: float, substeps: int,
     tau_app = ca.fmin(ca.fmax(gain * tau, -tau_max), tau_max)
 
     if _unrolled(substeps, integrator):
-        x_next = _substep_function(Ts, substeps, with_friction, substeps,
-                                   integrator)(x, tau_app, w, p, fric)
+        x_next = _substep_function(substeps, with_friction, substeps,
+                                   integrator)(x, tau_app, w, p, fric, Ts)
     else:
-        step = _substep_function(Ts, substeps, with_friction, 1, integrator)
+        step = _substep_function(substeps, with_friction, 1, integrator)
         rep = lambda m: ca.repmat(m, 1, substeps)
-        x_next = step.mapaccum(substeps)(x, rep(tau_app), rep(w), rep(p), rep(fric))[:, -1]
+        x_next = step.mapaccum(substeps)(x, rep(tau_app), rep(w), rep(p), rep(fric),
+                                         rep(Ts))[:, -1]
     xa_next = ca.vertcat(x_next, xc_next, *zest_next)
     rec = ca.vertcat(x, y, tau, tau_app, diag)  # layouts.RECORD
     return ca.Function("sample", [xa, u, P], [xa_next, rec], ["xa", "u", "P"], ["xa_next", "rec"])
@@ -302,7 +318,7 @@ def integrate_zoh(plant: Params, x0, tau, Ts: float, substeps: int | None = None
     substeps = _substeps(substeps, friction is not None, integrator)
     fv = (friction or Friction()).vector()
     # The simulator's own substep Function, looped in CasADi over substeps and samples.
-    step = _substep_function(Ts, substeps, friction is not None, 1, integrator)
+    step = _at_sample_time(_substep_function(substeps, friction is not None, 1, integrator), Ts)
     xs, tk = ca.MX.sym("x", 8), ca.MX.sym("tau", 2)
     pm, fm = ca.MX.sym("p", N_P), ca.MX.sym("f", 10)
     rep = lambda m: ca.repmat(m, 1, substeps)

@@ -71,21 +71,22 @@ def rest_state(q, p: Params) -> np.ndarray:
 _HORIZONS: dict = {}
 
 
-def _horizon(controller: Controller, Ts: float, substeps: int, compile: bool,
+def _horizon(controller: Controller, substeps: int, compile: bool,
              with_friction: bool = True, estimator=None, integrator=None) -> engine.Horizon:
     """The sample Function made runnable over any horizon, compiled to C when possible.
 
     The cache key is the controller's structure (everything that is not an
-    input of the law), so runs that differ only in gains, models, plants,
-    friction or sensor levels share one compiled loop; the horizon ``T`` is
-    not part of it. ``integrator`` None is the default of the case.
+    input of the law), so runs that differ only in gains, models, sample
+    times, plants, friction or sensor levels share one compiled loop; the
+    horizon ``T`` is not part of it. ``integrator`` None is the default of the case.
     """
     estimator = estimator if estimator is not None else Sensor().estimator()
     integrator = _integrator(integrator, with_friction)
-    # The estimator's constants are baked into the graph: its repr (all its fields) is in the key.
-    key = (controller.structure(), Ts, substeps, compile, with_friction, repr(estimator), integrator)
+    # The estimator's constants are baked into the graph: its repr (all its fields) is in the
+    # key. The sample time is not: it is an input (the controller's last constant).
+    key = (controller.structure(), substeps, compile, with_friction, repr(estimator), integrator)
     if key not in _HORIZONS:
-        fn = _sample_function(controller, Ts, substeps, with_friction, estimator, integrator)
+        fn = _sample_function(controller, substeps, with_friction, estimator, integrator)
         # Verified against its recorded sha256 and its permissions before loading; an
         # unusable cache (which warns once) or no compiler leaves the CasADi VM.
         _HORIZONS[key] = engine.horizon_for(fn, compile)
@@ -438,7 +439,7 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
         meta["integrator"] = integrator
     rec_inputs = _Recording(inputs, every)
     if method == "compiled":
-        horizon = _horizon(controller, Ts, substeps, compile, friction is not None,
+        horizon = _horizon(controller, substeps, compile, friction is not None,
                            sensor.estimator(), integrator)
         run = engine.run_chunked(horizon, xa0, rec_inputs, n, P, every, bounds)
     else:

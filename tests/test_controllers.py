@@ -202,6 +202,36 @@ def test_step_rejects_wrong_shapes(paper_params):
         ctrl.step(0.0, np.zeros(8), np.zeros(8))
 
 
+@pytest.mark.parametrize("kind", ["pid", "istsmc", "istsmc-implicit"])
+def test_one_compiled_loop_serves_every_sample_time(paper_params, kind):
+    """Ts is a run-time input (the law's last constant, read by the law, the rate
+    estimator and the integration): runs at three sample times compile one loop, and each
+    gives bit for bit what the Python loop gives at its own Ts (where Ts is a float)."""
+    from flexexo import simulation
+
+    ref = fx.Reference(fx.Sine(-0.26, 0.5), fx.Sine(0.35, 0.5))
+    sensor = fx.Sensor(counts_per_rev=65536, velocity="difference")
+
+    def make(Ts):
+        if kind == "pid":
+            return fx.PID(20.0, 5.0, 1.0, Ts=Ts, Tf=0.02, gravity=paper_params)
+        extra = {"discretization": "implicit"} if kind.endswith("implicit") else {}
+        return fx.ISTSMC(surface_gains("triple_pole"), 40.0, 200.0, -0.3, Ts, paper_params, **extra)
+
+    ctrls = [make(Ts) for Ts in (0.01, 0.004, 0.0125)]
+    assert len({c.structure() for c in ctrls}) == 1
+    assert len({id(c.law) for c in ctrls}) == 1
+    assert [c.constants()[-1] for c in ctrls] == [0.01, 0.004, 0.0125]
+    simulation._clear_caches()
+    for c in ctrls:
+        compiled = fx.simulate(paper_params, c, ref, T=0.5, sensor=sensor)
+        python = fx.simulate(paper_params, c, ref, T=0.5, sensor=sensor, method="python")
+        assert compiled.status == "ok" and compiled.t.size == round(0.5 / c.Ts)
+        for k in ("x", "tau", "diag"):
+            np.testing.assert_array_equal(getattr(compiled, k), getattr(python, k), err_msg=k)
+    assert len(simulation._HORIZONS) == 1
+
+
 def test_one_compiled_loop_serves_every_lambda_of_the_explicit_law(paper_params):
     """λ and p are run-time inputs of the explicit law: a sweep over λ compiles one loop,
     and each run's integral state follows z⁺ = z − Ts·k2·⌈s⌋^(1+2λ) of its own λ (computed

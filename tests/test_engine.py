@@ -259,7 +259,7 @@ def test_controllers_differing_only_in_gains_share_one_loop_and_differ_in_result
 
 def test_the_compiled_graph_is_flattened_with_shared_subexpressions_and_the_same_floats():
     p, ctrl, ref = _case4()
-    sample = simulation._sample_function(ctrl, ctrl.Ts, 5, False, fx.Sensor().estimator())
+    sample = simulation._sample_function(ctrl, 5, False, fx.Sensor().estimator())
     flat = engine._flattened(sample)
     assert flat.n_instructions() < 0.8 * sample.expand().n_instructions()
     rng = np.random.default_rng(4)
@@ -276,7 +276,7 @@ def test_the_compiled_graph_is_flattened_with_shared_subexpressions_and_the_same
 
 def test_a_looped_graph_is_not_unrolled():
     p, ctrl, _ = _case4()
-    sample = simulation._sample_function(ctrl, ctrl.Ts, 80, True, fx.Sensor().estimator())
+    sample = simulation._sample_function(ctrl, 80, True, fx.Sensor().estimator())
     assert engine._flattened(sample) is sample
 
 

@@ -221,6 +221,9 @@ def test_the_header_documents_every_input_and_output(exports):
                 assert re.search(rf"^ \*     {sym}\[{i}\]  \S+", text, re.M), (name, sym, i)
         assert "y[0]  y_q1 [rad]" in text and "r[9]  qr2_d4 [rad/s^4]" in text
         assert "tau[1]  tau2 [N*m]" in text and f"#define {U}_TS 0.01" in text
+        # the sample time the law reads is its last constant, the value of _TS
+        last = re.search(rf"^ \*     k\[{sizes['N_K'] - 1}\]  (\S+)", text, re.M).group(1)
+        assert float(last) == 0.01, (name, last)
         for f in (exp.header, exp.source, exp.harness, exp.readme):
             assert f.read_bytes().isascii(), f
         assert "malloc" not in exp.source.read_text() and "static double" not in \

@@ -225,7 +225,7 @@ def test_valid_neighbours_still_work(case):
 
 def test_valid_neighbours_give_the_expected_values():
     assert fx.Sensor(counts_per_rev=4096.0).counts_per_rev == (4096.0,) * 4
-    assert _pid(tau_max=np.int64(5)).structure()[3] == 5.0
+    assert _pid(tau_max=np.int64(5)).tau_max == 5.0 and 5.0 in _pid(tau_max=np.int64(5)).structure()
     ref = fx.Reference(SIGNALS["step"], SIGNALS["sine"])
     assert ref.at([0.0, 2.0]).shape == (2, 10)
     assert float(ref.at(2.0)[0]) == 0.3 and float(ref.before(1.0)[0]) == 0.0

@@ -163,7 +163,7 @@ def test_every_controller_kind_has_a_lane_form(kind):
     p = fx.Params.paper()
     ctrl = _kinds(p)[kind]
     sensor = fx.Sensor(velocity="difference")
-    h = simulation._horizon(ctrl, ctrl.Ts, 5, True, True, sensor.estimator())
+    h = simulation._horizon(ctrl, 5, True, True, sensor.estimator())
     lanes.lane_source(engine._casadi_source(engine._flattened(h.sample)))  # raises if not
     assert h.lanes() is not None
 
@@ -239,12 +239,12 @@ def test_a_large_graph_is_neither_flattened_nor_given_lanes(substeps, friction, 
     p = fx.Params.paper()
     ctrl = fx.ISTSMC.paper(p)
     est = fx.Sensor().estimator()
-    sample = simulation._sample_function(ctrl, ctrl.Ts, substeps, friction, est,
+    sample = simulation._sample_function(ctrl, substeps, friction, est,
                                          integrator=integrator)
     assert engine._flattened(sample) is sample
-    h = simulation._horizon(ctrl, ctrl.Ts, substeps, True, friction, est, integrator=integrator)
+    h = simulation._horizon(ctrl, substeps, True, friction, est, integrator=integrator)
     assert h.lanes() is None
-    small = simulation._sample_function(ctrl, ctrl.Ts, 5, False, est)
+    small = simulation._sample_function(ctrl, 5, False, est)
     assert engine._flattened(small) is not small
 
 

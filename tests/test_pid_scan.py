@@ -115,7 +115,7 @@ def test_jacobian_matches_finite_differences(reading, scale):
 def test_default_pid_is_hand_computed_parallel_pid(Tf, rng):
     kp, ki, kd, Ts = np.array([2.0, 3.0]), np.array([1.0, 0.5]), np.array([0.1, 0.2]), 0.01
     pid = fx.PID(kp, ki, kd, Ts=Ts, Tf=Tf)
-    assert pid.constants().tolist() == [*kp, *ki, *kd]
+    assert pid.constants().tolist() == [*kp, *ki, *kd, Ts]
     Y, R = rng.normal(size=(6, 8)), rng.normal(size=(6, 10))
     integ, dfilt, e_prev = np.zeros(2), np.zeros(2), R[0, 0:2] - Y[0, 0:2]
     for k in range(6):
