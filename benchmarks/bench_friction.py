@@ -7,10 +7,11 @@ seed 0), with Table 2's ISTSMC and STSMC, on Case 4's sines
 ``q_r = (−0.26, 0.35)·sin(0.5 t)`` rad and on Case 1's step, for 20 s at
 Ts = 0.01 s. Between samples the torque is held and the plant is integrated by
 
-* classical Runge–Kutta (``integrator="rk4"``) with 5, 10, 20, 40, 80 (the
-  default with friction) and 160 steps per sample;
-* Cooper and Verner's eighth-order Runge–Kutta (``integrator="rk8"``) with 2
-  to 12 steps per sample, 9 by default;
+* classical Runge–Kutta (``integrator="rk4"``) with 5, 10, 20, 40, 80 (its
+  count with friction, the default before the eighth-order steps) and 160
+  steps per sample;
+* Cooper and Verner's eighth-order Runge–Kutta (``integrator="rk8"``, the
+  default with friction) with 2 to 12 steps per sample, 9 by default;
 
 against a reference: the same closed loop with 2560 classical steps per
 sample, checked against 5120. For each run and contender it measures, all in
@@ -36,7 +37,7 @@ one process:
   of ISTSMC on the sines, as a ratio to the same loop without friction (the
   book's sensing rung, 5 classical steps), contenders interleaved, best of
   the repeats;
-* (full run) the first call of the default and of the eighth-order loop, each
+* (full run) the first call of the classical and of the eighth-order loop, each
   in a new process with an empty compiled-code cache: what building its
   compiled loop costs [s].
 
@@ -64,13 +65,13 @@ motor inertia times a step of Ts/5 is about 0.3, well inside RK4's stability
 region), and an IMEX Runge–Kutta method that takes the friction implicitly
 (ARS(4,4,3), Newton on each motor's scalar equation) was less accurate per
 evaluation than classical Runge–Kutta, as was RK4 with step doubling
-(extrapolated, order 5). The eighth-order steps are not the default because
-of their first call: unrolled, their loop is small enough (about 22 000
-instructions against 54 000 for 80 classical steps) that the engine flattens
-it into one C function: a first call took several seconds against about one
-(3 to 7 s against 0.5 to 1.2 s, with the machine's load), and a batch's
-vectorized build of that function about four minutes (the 80 classical steps
-are not vectorized; 20 of them, which a caller may ask for, took one minute).
+(extrapolated, order 5). The eighth-order steps first stayed an option
+because of their first call: the engine flattened their loop into one C
+function, whose first call took several seconds against about one and whose
+batch build took minutes. The engine now flattens no graph above
+``flexexo.engine._FLATTEN_MAX`` instructions, so neither loop is flattened;
+the eighth-order steps then became the default with friction (the assumptions
+chapter tells that revision and keeps the numbers it moved).
 
 Run: ``python benchmarks/bench_friction.py [--quick]``. Exit status: 0 when
 the accuracy criterion and (full run) the speed targets are met; 1 when the
@@ -101,9 +102,10 @@ TARGET_VS_SMOOTH = 10.0
 TARGET_VS_RK4 = 0.5
 #: Errors below this [rad, rad/s] are rounding: the criterion treats them as equal.
 ERROR_FLOOR = 1e-13
-#: The eighth-order steps, and what they must be at least as accurate as: the default.
-CANDIDATE = ("rk8", INTEGRATOR_SUBSTEPS["rk8"]["friction"])
-BASELINE = ("rk4", DEFAULT_SUBSTEPS["friction"])
+#: The eighth-order steps (the default with friction), and what they must be at least as
+#: accurate as: the 80 classical steps, the default before them.
+CANDIDATE = ("rk8", DEFAULT_SUBSTEPS["friction"])
+BASELINE = ("rk4", INTEGRATOR_SUBSTEPS["rk4"]["friction"])
 #: Steps per sample of the reference and of its check (classical Runge–Kutta).
 REFERENCE_STEPS, CHECK_STEPS = 2560, 5120
 
@@ -132,8 +134,8 @@ def runs(quick: bool) -> dict:
 
 def _simulate(make, ref, T, integrator, steps, **kw):
     a = scenarios.scenario("friction").assumptions
-    return fx.simulate(a.plant(), make(), ref, T, integrator=integrator, substeps=steps,
-                       **{**a.sim_kwargs(0), **kw})
+    return fx.simulate(a.plant(), make(), ref, T, substeps=steps,
+                       **{**a.sim_kwargs(0), "integrator": integrator, **kw})
 
 
 def _one_sample_errors(res, integrator, steps):
@@ -154,8 +156,8 @@ import flexexo as fx
 from flexexo import scenarios
 a = scenarios.scenario("friction").assumptions
 t0 = time.perf_counter()
-fx.simulate(a.plant(), a.istsmc(), scenarios.sine_reference(), 0.1, integrator=sys.argv[1],
-            substeps=int(sys.argv[2]), **a.sim_kwargs(0))
+fx.simulate(a.plant(), a.istsmc(), scenarios.sine_reference(), 0.1,
+            substeps=int(sys.argv[2]), **{**a.sim_kwargs(0), "integrator": sys.argv[1]})
 print(time.perf_counter() - t0)
 """
 
@@ -186,7 +188,7 @@ def measure(quick: bool) -> dict:
     (run → ``{"e5": …, "state5": …, "e20": …}``, the reference against its
     check [rad, rad/s]); ``errors`` (run → contender → ``{"e5", "e20",
     "replay", "sample"}`` [rad, rad/s]); ``t_smooth`` [s], ``times``
-    (contender → seconds per warm run); ``first`` (the default and the
+    (contender → seconds per warm run); ``first`` (the classical and the
     eighth-order steps → seconds of their first call with an empty cache;
     empty in the quick run).
     """
@@ -240,7 +242,7 @@ def measure(quick: bool) -> dict:
 
 
 def accuracy_missed(m: dict) -> list[str]:
-    """Where the eighth-order steps are less accurate than the default (and above the floor), as sentences."""
+    """Where the eighth-order steps are less accurate than the 80 classical ones (and above the floor), as sentences."""
     missed = []
     for name, errs in m["errors"].items():
         new, old = errs[CANDIDATE], errs[BASELINE]
@@ -286,7 +288,7 @@ def main(argv=None) -> int:
         print("integrator  evals/sample   e5 [rad]   e20 [rad]   replay 5 s   one sample")
         for c in m["contenders"]:
             e = errs[c]
-            mark = {BASELINE: "  (default)", CANDIDATE: "  (integrator='rk8')"}.get(c, "")
+            mark = {BASELINE: "  (the default before)", CANDIDATE: "  (default)"}.get(c, "")
             print(f"{_label(c)}  {m['evals'][c]:8d}    {e['e5']:9.1e}   {e['e20']:9.1e}   "
                   f"{e['replay']:9.1e}    {e['sample']:9.1e}{mark}")
     print(f"\ncost of a warm 20-s run (ISTSMC, sines); without friction: "

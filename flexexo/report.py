@@ -18,7 +18,7 @@ from flexexo.scenarios import SCENARIOS, scenario
 
 __all__ = ["claims_table", "numbers_table", "case_figure", "scenarios_table", "rules_table",
            "plausibility_table", "headline", "load_runs", "fmt", "matrix_html", "legend",
-           "EVIDENCE_PAGES", "COLOURS", "download_bundle"]
+           "EVIDENCE_PAGES", "COLOURS", "download_bundle", "numbers_moved"]
 
 #: The book page that shows each case's evidence (the claims' ``figure`` labels are on it).
 EVIDENCE_PAGES = {"1": "notebooks/11_case1", "2": "notebooks/12_case2", "3": "notebooks/13_case3",
@@ -403,3 +403,73 @@ def download_bundle(out_dir, case: str, keys, folder, figures=None) -> Path:
             zf.writestr(fname, buf.getvalue())
     tmp.replace(target)
     return target
+
+
+def _leaves(x, path=""):
+    """``(path, value)`` of every number, flag and text in nested dicts and lists."""
+    if isinstance(x, dict):
+        for k, val in x.items():
+            yield from _leaves(val, f"{path}/{k}")
+    elif isinstance(x, (list, tuple)):
+        for i, val in enumerate(x):
+            yield from _leaves(val, f"{path}[{i}]")
+    else:
+        yield path, x
+
+
+def numbers_moved(before, after) -> dict:
+    """How much two sets of numbers of :func:`flexexo.reproduce.run_scenario` differ, entry by entry.
+
+    Parameters
+    ----------
+    before, after : dict or list
+        The same structure (for example ``numbers[key]``, one entry per
+        seed), as ``numbers.json`` holds them or as
+        :func:`~flexexo.reproduce.load_or_run` returns them.
+
+    Returns
+    -------
+    dict
+        ``compared`` (entries present in both), ``moved`` (entries whose
+        value differs; NaN, None and ``"nan"`` count as equal to each
+        other), ``relative`` (the relative change ``|a − b| / max(|a|, |b|)``
+        of each moved pair of finite numbers, by path), ``largest`` (the
+        largest of them, 0 if none) and ``largest_at`` (its path,
+        ``"[seed]/case/run/quantity"``), ``changed`` (paths of moved entries
+        that are not both finite numbers: flags, texts, non-finite or
+        missing values), ``flipped`` (the runs whose ``ok`` changed, that
+        is, that finished in one and diverged in the other, as
+        ``(path, before, after)``) and ``unmatched`` (paths in only one of
+        the two).
+
+    Examples
+    --------
+    >>> r = numbers_moved([{"case4": {"rmse": 2.0, "ok": True}}], [{"case4": {"rmse": 2.1, "ok": True}}])
+    >>> r["compared"], r["moved"], round(r["largest"], 4), r["largest_at"]
+    (2, 1, 0.0476, '[0]/case4/rmse')
+    """
+    a, b = dict(_leaves(before)), dict(_leaves(after))
+    out = {"compared": 0, "moved": 0, "relative": {}, "largest": 0.0, "largest_at": None,
+           "changed": [], "flipped": [], "unmatched": sorted(set(a) ^ set(b))}
+
+    def undecided(x):
+        return x is None or x == "nan" or (isinstance(x, float) and math.isnan(x))
+
+    for path in sorted(set(a) & set(b)):
+        x, y = a[path], b[path]
+        out["compared"] += 1
+        if x == y or (undecided(x) and undecided(y)):
+            continue
+        out["moved"] += 1
+        numeric = all(isinstance(z, (int, float)) and not isinstance(z, bool) and math.isfinite(z)
+                      for z in (x, y))
+        if not numeric:
+            out["changed"].append(path)
+            if path.endswith("/ok"):
+                out["flipped"].append((path[: -len("/ok")], x, y))
+            continue
+        rel = abs(x - y) / max(abs(x), abs(y))
+        out["relative"][path] = rel
+        if rel > out["largest"]:
+            out["largest"], out["largest_at"] = rel, path
+    return out

@@ -41,22 +41,22 @@ N_P = layouts.N_PLANT
 #: G. J. Cooper and J. H. Verner, SIAM J. Numer. Anal. 9(3), 389–405, 1972).
 INTEGRATORS = ("rk4", "rk8")
 
-#: The integrator when none is named, without and with friction: classical
-#: Runge–Kutta. Friction's smoothed sign, ``tanh(θ̇/eps)``, has poles at
-#: ``θ̇ = ±iπ·eps/2``: while a motor's rate passes through zero, the state
-#: changes on a time scale of ``π·eps/(2|θ̈|)``, a few milliseconds on the
-#: book's runs, and every fixed step must resolve it. That is a matter of
-#: accuracy, not of stability (the friction's slope ``Fs/eps`` over the motor
-#: inertia times the step stays well inside RK4's stability region), so a
-#: higher order pays and an implicit friction does not: ``"rk8"`` reaches the
-#: accuracy of the 80 classical steps with 9, under a third of the plant
-#: evaluations and well under half a compiled run's time
-#: (``benchmarks/bench_friction.py``). It is not the default with friction
-#: because of what it costs to build: unrolled, its loop is small enough that
-#: :mod:`flexexo.engine` flattens it into one C function (the 80 classical
-#: steps are not), which takes seconds to compile for a single run and minutes
-#: in a batch's vectorized form.
-DEFAULT_INTEGRATOR = {"smooth": "rk4", "friction": "rk4"}
+#: The integrator when none is named, without and with friction. Without:
+#: classical Runge–Kutta. With: Cooper and Verner's eighth order. Friction's
+#: smoothed sign, ``tanh(θ̇/eps)``, has poles at ``θ̇ = ±iπ·eps/2``: while a
+#: motor's rate passes through zero, the state changes on a time scale of
+#: ``π·eps/(2|θ̈|)``, a few milliseconds on the book's runs, and every fixed
+#: step must resolve it. That is a matter of accuracy, not of stability (the
+#: friction's slope ``Fs/eps`` over the motor inertia times the step stays well
+#: inside RK4's stability region), so a higher order pays and an implicit
+#: friction does not: ``"rk8"`` reaches at least the accuracy of the 80
+#: classical steps with 9, under a third of the plant evaluations and well
+#: under half a compiled run's time (``benchmarks/bench_friction.py``). The 80
+#: classical steps were the default with friction until the revision told in
+#: the assumptions chapter; ``integrator="rk4"`` still runs them. The
+#: eighth-order graph is too large to be flattened (:mod:`flexexo.engine`), so
+#: friction batches run plant by plant, as they did with the 80 steps.
+DEFAULT_INTEGRATOR = {"smooth": "rk4", "friction": "rk8"}
 
 #: Steps per sample when ``substeps`` is not given, by integrator, without and
 #: with friction: enough that halving the step changes the state by less than

@@ -132,6 +132,12 @@ class Assumptions:
         How both sliding-mode controllers sample their law (see
         :mod:`flexexo.discretization`); ``"euler"``, the paper's explicit
         Euler, on every rung.
+    integrator : {"rk4", "rk8"} or None
+        The plant's integration between samples: None (every scenario) for
+        the default of the case, :data:`flexexo.sample_graph.DEFAULT_INTEGRATOR`;
+        ``"rk4"`` with friction reruns the 80 classical steps that were the
+        default before the eighth-order steps replaced them (see the
+        assumptions chapter).
     """
 
     plant_links: str = "point_mass"
@@ -151,6 +157,7 @@ class Assumptions:
     track_band: float = 0.05
     Ts: float = TABLE1["Ts"]
     discretization: str = "euler"
+    integrator: str | None = None
 
     def plant(self) -> Params:
         """The simulated arm's parameters.
@@ -245,11 +252,11 @@ class Assumptions:
         Returns
         -------
         dict
-            ``sensor`` (``self.sensor`` with ``seed``), ``friction`` and
-            ``tau_max`` [N·m].
+            ``sensor`` (``self.sensor`` with ``seed``), ``friction``,
+            ``tau_max`` [N·m] and ``integrator``.
         """
         return {"sensor": self.sensor.with_seed(seed), "friction": self.friction,
-                "tau_max": self.tau_max}
+                "tau_max": self.tau_max, "integrator": self.integrator}
 
     def replace(self, **changes) -> "Assumptions":
         """A copy with some fields changed.

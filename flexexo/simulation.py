@@ -348,9 +348,10 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
         holding gravity (:func:`rest_state`), so a step at ``t0 = 0`` is a step.
     substeps : int, optional
         Steps of ``integrator`` per sample; by default
-        :data:`~flexexo.sample_graph.INTEGRATOR_SUBSTEPS`: 5 classical steps,
-        or 80 with ``friction``; with ``integrator="rk8"``, 9 eighth-order
-        steps with ``friction``, 1 without.
+        :data:`~flexexo.sample_graph.INTEGRATOR_SUBSTEPS`: 5 classical steps
+        without ``friction``, 9 eighth-order steps with it; with
+        ``integrator="rk4"`` and ``friction``, 80 classical steps, and with
+        ``integrator="rk8"`` and no friction, 1.
     sensor : Sensor, optional
         Exact angles and rates by default.
     friction : Friction, optional
@@ -375,13 +376,13 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
         :data:`flexexo.engine.CHUNK` samples, so memory grows only with what
         is kept: about 280 bytes per kept sample.
     integrator : {"rk4", "rk8"}, optional
-        The fixed-step integrator between samples: classical Runge–Kutta (the
-        default, :data:`~flexexo.sample_graph.DEFAULT_INTEGRATOR`), or Cooper
-        and Verner's eighth-order method. With ``friction``, ``"rk8"`` reaches
-        the accuracy of the 80 classical steps with 9, in well under half the
-        time of a compiled run (``benchmarks/bench_friction.py``), but its
-        loop takes several seconds, not about one, to compile the first time.
-        A run's ``meta`` names the integrator when it is not the default.
+        The fixed-step integrator between samples: classical Runge–Kutta, or
+        Cooper and Verner's eighth-order method; by default
+        (:data:`~flexexo.sample_graph.DEFAULT_INTEGRATOR`) the first without
+        ``friction`` and the second with it, where it reaches at least the
+        accuracy of 80 classical steps with 9, in well under half the time of
+        a compiled run (``benchmarks/bench_friction.py``). A run's ``meta``
+        names the integrator when it is not the default.
 
     Returns
     -------

@@ -3,10 +3,10 @@
 * the tableau satisfies every order condition up to order 8, and the steps
   converge at order 8 on the friction plant while a motor's rate passes
   through zero;
-* ``integrator="rk8"`` (9 steps per sample) agrees with a fine classical
-  reference at least as well as the default 80 classical steps, and to
-  :data:`ACCURACY`;
-* the defaults keep their classical steps, bit for bit without friction;
+* the eighth-order steps (9 per sample, the default with friction) agree with
+  a fine classical reference at least as well as the 80 classical steps that
+  were the default before, and to :data:`ACCURACY`;
+* without friction the default keeps its classical steps, bit for bit;
 * the compiled loop, CasADi's virtual machine and the Python loop agree.
 """
 import functools
@@ -132,20 +132,21 @@ def test_eighth_order_on_the_friction_plant():
 def test_rk8_as_accurate_as_80_classical_steps(make, ref):
     """Over 5 s of the friction rung (ISTSMC), against 2560 classical steps per sample: the
     closed loop's joint angles to ACCURACY, and both they and the replayed states (the test
-    suite's measure of the integration) no worse than with the default 80 classical steps."""
+    suite's measure of the integration) no worse than with the 80 classical steps that were
+    the default before them."""
     fine = _run(make, ref, 5.0, integrator="rk4", substeps=REFERENCE_STEPS)
-    new = _run(make, ref, 5.0, integrator="rk8")
-    old = _run(make, ref, 5.0)
-    assert (new.meta["integrator"], new.meta["substeps"]) == ("rk8", 9)
-    assert old.meta["substeps"] == 80 and "integrator" not in old.meta
+    new = _run(make, ref, 5.0)
+    old = _run(make, ref, 5.0, integrator="rk4")
+    assert new.meta["substeps"] == 9 and "integrator" not in new.meta
+    assert (old.meta["integrator"], old.meta["substeps"]) == ("rk4", 80)
     e_new = np.abs(new.x[:, 0:2] - fine.x[:, 0:2]).max()
     e_old = np.abs(old.x[:, 0:2] - fine.x[:, 0:2]).max()
     assert e_new <= ACCURACY and e_new <= e_old, (e_new, e_old)
     k = len(fine.t) - 1
     replay = {i: integrate_zoh(FRICTION.plant(), fine.x[0], fine.tau_applied[:k], 0.01, n,
-                               FRICTION.friction, i) for i, n in (("rk8", None), (None, None))}
+                               FRICTION.friction, i) for i, n in ((None, None), ("rk4", None))}
     d = {i: np.abs(r - fine.x).max() for i, r in replay.items()}
-    assert d["rk8"] <= d[None], d
+    assert d[None] <= d["rk4"], d
 
 
 # --------------------------------------------------------------------------- unchanged
@@ -177,24 +178,29 @@ def test_without_friction_the_classical_steps_bit_for_bit(paper_params, rng):
     smooth = scenarios.scenario("sensing").assumptions
     for kw in ({}, {"compile": False}):
         a = fx.simulate(smooth.plant(), smooth.istsmc(), SINES, 2.0, **smooth.sim_kwargs(0), **kw)
-        b = fx.simulate(smooth.plant(), smooth.istsmc(), SINES, 2.0, **smooth.sim_kwargs(0),
-                        integrator="rk4", substeps=5, **kw)
+        b = fx.simulate(smooth.plant(), smooth.istsmc(), SINES, 2.0,
+                        **{**smooth.sim_kwargs(0), "integrator": "rk4"}, substeps=5, **kw)
         assert a.meta["substeps"] == 5 and "integrator" not in a.meta
         for name in ("x", "y", "tau", "tau_applied", "diag"):
             assert np.array_equal(getattr(a, name), getattr(b, name)), name
 
 
-def test_with_friction_the_default_is_80_classical_steps():
-    """Without ``integrator`` a friction run takes the 80 classical steps; the eighth-order
-    ones on request, and the run says so."""
-    assert sg.DEFAULT_INTEGRATOR["friction"] == "rk4" and sg.DEFAULT_SUBSTEPS["friction"] == 80
+def test_with_friction_the_default_is_9_eighth_order_steps():
+    """Without ``integrator`` a friction run takes Cooper and Verner's 9 steps (the default
+    since the revision told in the assumptions chapter); the 80 classical steps, the
+    default before, on request, and the run says so."""
+    assert sg.DEFAULT_INTEGRATOR["friction"] == "rk8" and sg.DEFAULT_SUBSTEPS["friction"] == 9
     default = _run(FRICTION.istsmc, SINES, 0.5)
-    named = _run(FRICTION.istsmc, SINES, 0.5, integrator="rk4", substeps=80)
-    assert default.meta["substeps"] == 80 and "integrator" not in default.meta
+    named = _run(FRICTION.istsmc, SINES, 0.5, integrator="rk8", substeps=9)
+    assert default.meta["substeps"] == 9 and "integrator" not in default.meta
     assert "integrator" not in named.meta  # the default, named
     assert np.array_equal(default.x, named.x)
-    rk8 = _run(FRICTION.istsmc, SINES, 0.5, integrator="rk8")
-    assert (rk8.meta["integrator"], rk8.meta["substeps"]) == ("rk8", 9)
+    rk4 = _run(FRICTION.istsmc, SINES, 0.5, integrator="rk4")
+    assert (rk4.meta["integrator"], rk4.meta["substeps"]) == ("rk4", 80)
+    # a scenario can name the integrator (the revision's rerun of the old numbers does)
+    old = FRICTION.replace(integrator="rk4")
+    again = fx.simulate(old.plant(), old.istsmc(), SINES, 0.5, **old.sim_kwargs(0))
+    assert np.array_equal(again.x, rk4.x)
 
 
 def test_unknown_integrator_is_refused(paper_params):

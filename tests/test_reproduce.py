@@ -157,6 +157,39 @@ def test_every_claim_is_judged_under_every_scenario_once(reproduction):
         assert counted == sum(1 for c in CLAIMS if c.rests_on is None)
 
 
+def test_the_numbers_before_the_friction_revision_are_the_old_integration():
+    """book/data/friction_rk4x80_numbers.json holds what 80 classical steps give: one
+    scenario rerun with Assumptions.integrator = "rk4" matches it exactly, and it covers
+    every friction scenario and seed (the assumptions chapter judges it)."""
+    import dataclasses
+
+    from flexexo import sample_graph
+
+    data = json.loads((ROOT / "book" / "data" / "friction_rk4x80_numbers.json").read_text())
+    assert (data["integrator"], data["substeps"]) == ("rk4", sample_graph.INTEGRATOR_SUBSTEPS["rk4"]["friction"])
+    assert sample_graph.DEFAULT_INTEGRATOR["friction"] != data["integrator"]
+    friction = [s for s in SCENARIOS if s.assumptions.friction is not None]
+    assert sorted(data["numbers"]) == sorted(s.key for s in friction)
+    assert all(len(data["numbers"][s.key]) == len(s.assumptions.seeds) for s in friction)
+    sc = scenario("first-baseline")
+    old = dataclasses.replace(sc, assumptions=sc.assumptions.replace(integrator="rk4"))
+    rerun = json.loads(json.dumps(reproduce._json_safe(reproduce.run_scenario(old, 0))))
+    assert rerun == data["numbers"]["first-baseline"][0]
+
+
+def test_numbers_moved_counts_what_differs():
+    a = [{"case1": {"PID": {"ok": True, "t_end": 5.0, "rmse": [2.0, None]}}, "plausibility": {"run": "x"}}]
+    same = report.numbers_moved(a, json.loads(json.dumps(a)))
+    assert (same["compared"], same["moved"], same["largest"], same["changed"]) == (5, 0, 0.0, [])
+    b = [{"case1": {"PID": {"ok": False, "t_end": 4.0, "rmse": [2.0, float("nan")]}},
+          "plausibility": {"run": "y", "extra": 1.0}}]
+    m = report.numbers_moved(a, b)
+    assert m["moved"] == 3 and m["relative"] == {"[0]/case1/PID/t_end": 0.2}
+    assert m["flipped"] == [("[0]/case1/PID", True, False)]
+    assert m["changed"] == ["[0]/case1/PID/ok", "[0]/plausibility/run"]
+    assert m["unmatched"] == ["[0]/plausibility/extra"]
+
+
 def test_case4_metrics_match_recorded():
     ref = json.loads(DATA.read_text())
     for key, rec in ref.items():
