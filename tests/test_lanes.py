@@ -163,7 +163,8 @@ def test_every_controller_kind_has_a_lane_form(kind):
     p = fx.Params.paper()
     ctrl = _kinds(p)[kind]
     sensor = fx.Sensor(velocity="difference")
-    h = simulation._horizon(ctrl, 5, True, True, sensor.estimator())
+    # friction with 5 classical steps: a flattened graph holding every kind of statement
+    h = simulation._horizon(ctrl, 5, True, True, sensor.estimator(), integrator="rk4")
     lanes.lane_source(engine._casadi_source(engine._flattened(h.sample)))  # raises if not
     assert h.lanes() is not None
 
@@ -250,9 +251,12 @@ def test_a_large_graph_is_neither_flattened_nor_given_lanes(substeps, friction, 
 
 def test_batch_takes_the_integrator_of_single_runs():
     p = fx.Params.paper()
-    kw = dict(friction=fx.Friction(Fc=0.05, Fs=0.08, vs=0.1, Fv=0.005), integrator="rk8")
+    kw = dict(friction=fx.Friction(Fc=0.05, Fs=0.08, vs=0.1, Fv=0.005), integrator="rk4")
     batch = _assert_batch_is_single(_plants(p, 3), fx.STSMC.paper(p), SINES, 0.5, **kw)
-    assert all(r.meta["integrator"] == "rk8" and r.meta["substeps"] == 9 for r in batch)
+    assert all(r.meta["integrator"] == "rk4" and r.meta["substeps"] == 80 for r in batch)
+    default = fx.simulate_batch(_plants(p, 2), fx.STSMC.paper(p), SINES, 0.5, workers=1,
+                                friction=kw["friction"])
+    assert all("integrator" not in r.meta and r.meta["substeps"] == 9 for r in default)
     with pytest.raises(ValueError, match="integrator"):
         fx.simulate_batch(_plants(p, 2), fx.STSMC.paper(p), SINES, 0.5, integrator="euler")
 
