@@ -285,8 +285,7 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
                       disturbances, tau_max, x0, "compiled-batch")
     if every > 1:
         base_meta["record_every"] = every
-    if integrator != _integrator(None, friction is not None):
-        base_meta["integrator"] = integrator
+    base_meta["integrator"] = integrator
     xa0s, Ps, metas = [], [], []
     for plant, x in zip(plants, x0s):
         xa0s.append(_initial_augmented_state(controller, x, first, sensor))

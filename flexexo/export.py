@@ -470,8 +470,9 @@ extern "C" {{
 #define {U}_WORK_IW {max(1, s.sizes['IW'])}
 #define {U}_WORK_W {max(1, s.sizes['W'])}
 
-/* Sample time the law was built for [s]: step must be called at this period. It is also
- * the last constant k[{U}_N_K - 1], which the law reads. */
+/* Sample time of the exported constants [s]: step must be called at this period. The law
+ * reads the sample time from the last constant, k[{U}_N_K - 1], which holds this value as
+ * exported; constants passed at run time must keep the two equal. */
 #define {U}_TS {_c_double(s.Ts)}
 
 /* Return codes of init and step */
@@ -796,7 +797,7 @@ again instead.
 | `{n}.c` | the law (CasADi's generated code) and `{n}_init`, `{n}_reset`, `{n}_step` |
 | `main.c` | a replay harness: a recorded run's CSV in, the torques out |
 
-The constants (gains, nominal model) are {"compiled into `" + n + ".c`" if s.params == "compiled"
+The constants (gains, nominal model, and last the sample time `{U}_TS`, which the law reads there) are {"compiled into `" + n + ".c`" if s.params == "compiled"
                                           else "passed in a `" + n + "_params` struct"}.
 
 ## Build and replay

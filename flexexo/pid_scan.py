@@ -41,7 +41,8 @@ from flexexo import _validation as v
 from flexexo.controllers import PID
 from flexexo.model import casadi_function, gravity_vector
 from flexexo.params import PARAM_NAMES, Params
-from flexexo.simulation import DEFAULT_SUBSTEPS, rest_state, zoh_step
+from flexexo.sample_graph import _substep_function
+from flexexo.simulation import DEFAULT_SUBSTEPS, rest_state
 
 __all__ = ["Equilibrium", "ScanRow", "READINGS", "EQUILIBRIA", "REDUCER_RATIO",
            "gain_scaled_constants", "pid_for_reading", "sample_map", "equilibrium",
@@ -246,8 +247,10 @@ def _build_sample_function(n_k: int, Ts: float, substeps: int, law: ca.Function)
     k, p = ca.MX.sym("k", n_k), ca.MX.sym("p", len(PARAM_NAMES))
     x, xc = z[0:N_X], z[N_X:]
     tau, xc_next, _ = law(xc, x, r, k)  # exact sensors: the PID measures y = x
-    # the simulator's own integration of one sample under the held torque
-    x = zoh_step(Ts, substeps)(x, tau, ca.MX.zeros(4), p, ca.MX.zeros(10))
+    # the simulator's own integration of one sample under the held torque, over the sample
+    # time the law reads too: the last constant
+    step = _substep_function(substeps, False, substeps)
+    x = step(x, tau, ca.MX.zeros(4), p, ca.MX.zeros(10), k[n_k - 1])
     z_next = ca.vertcat(x, xc_next)
     F = ca.Function("pid_sample", [z, r, k, p], [z_next], ["z", "r", "k", "p"], ["z_next"])
     J = ca.Function("pid_sample_jac", [z, r, k, p], [ca.jacobian(z_next, z)],

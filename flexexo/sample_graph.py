@@ -3,8 +3,9 @@
 A digital controller runs at its sample time ``Ts`` and holds its torque
 between samples (zero-order hold); between samples the plant, Eq. (3) with
 optional motor friction and external torques, is integrated with ``substeps``
-fixed steps per sample of classical Runge–Kutta or, on request, of Cooper and
-Verner's eighth-order Runge–Kutta method (:data:`INTEGRATORS`).
+fixed steps per sample of classical Runge–Kutta (the default without
+friction) or of Cooper and Verner's eighth-order Runge–Kutta method (the
+default with friction; :data:`INTEGRATORS`, :data:`DEFAULT_INTEGRATOR`).
 The controller sees only what
 the sensors give: sampled encoder angles, optionally quantized and noisy, and
 velocities either exact or estimated. The vectors the graph reads and writes
@@ -202,7 +203,7 @@ def zoh_step(Ts: float, substeps: int | None = None, friction: bool = False,
         Include the motor friction model (its coefficients are an input).
     integrator : {"rk4", "rk8"}, optional
         Classical Runge–Kutta or Cooper and Verner's eighth-order method; by
-        default :data:`DEFAULT_INTEGRATOR` (``"rk4"``).
+        default :data:`DEFAULT_INTEGRATOR` (``"rk4"`` without friction, ``"rk8"`` with it).
 
     Returns
     -------
@@ -300,7 +301,7 @@ def integrate_zoh(plant: Params, x0, tau, Ts: float, substeps: int | None = None
         Motor friction, the same on both motors; none by default.
     integrator : {"rk4", "rk8"}, optional
         Classical Runge–Kutta or Cooper and Verner's eighth-order method; by
-        default :data:`DEFAULT_INTEGRATOR` (``"rk4"``).
+        default :data:`DEFAULT_INTEGRATOR` (``"rk4"`` without friction, ``"rk8"`` with it).
 
     Returns
     -------

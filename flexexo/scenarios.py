@@ -34,6 +34,7 @@ from flexexo.differentiators import FilteredDifference, LevantDifferentiator
 from flexexo.paper import TABLE1, TABLE2, surface_gains
 from flexexo.params import Params
 from flexexo.references import Constant, Reference, Sine, Step
+from flexexo.sample_graph import INTEGRATORS
 from flexexo.simulation import Friction, Sensor
 
 __all__ = ["Assumptions", "Scenario", "LADDER", "READINGS", "SENSITIVITY", "FIRST_BASELINE",
@@ -158,6 +159,11 @@ class Assumptions:
     Ts: float = TABLE1["Ts"]
     discretization: str = "euler"
     integrator: str | None = None
+
+    def __post_init__(self):
+        if self.integrator is not None and self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator: expected None or one of {list(INTEGRATORS)}, "
+                             f"got {self.integrator!r}")
 
     def plant(self) -> Params:
         """The simulated arm's parameters.

@@ -382,7 +382,8 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
         ``friction`` and the second with it, where it reaches at least the
         accuracy of 80 classical steps with 9, in well under half the time of
         a compiled run (``benchmarks/bench_friction.py``). A run's ``meta``
-        names the integrator when it is not the default.
+        names its integrator (files saved before the default with friction
+        changed name it only when it was not the default, then ``"rk4"``).
 
     Returns
     -------
@@ -417,7 +418,6 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
     """
     compile = _compile_flag(compile)
     integrator = _integrator(integrator, friction is not None)
-    default_integrator = integrator == _integrator(None, friction is not None)
     substeps = _default_substeps(substeps, friction, integrator)
     T, sensor, tau_max, x0, bounds = _check(plant, controller, reference, T, substeps, sensor,
                                             friction, tau_max, x0, method, bounds)
@@ -436,8 +436,7 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
                  tau_max, x0, method)
     if every > 1:
         meta["record_every"] = every
-    if not default_integrator:
-        meta["integrator"] = integrator
+    meta["integrator"] = integrator
     rec_inputs = _Recording(inputs, every)
     if method == "compiled":
         horizon = _horizon(controller, substeps, compile, friction is not None,

@@ -137,7 +137,7 @@ def test_rk8_as_accurate_as_80_classical_steps(make, ref):
     fine = _run(make, ref, 5.0, integrator="rk4", substeps=REFERENCE_STEPS)
     new = _run(make, ref, 5.0)
     old = _run(make, ref, 5.0, integrator="rk4")
-    assert new.meta["substeps"] == 9 and "integrator" not in new.meta
+    assert (new.meta["integrator"], new.meta["substeps"]) == ("rk8", 9)
     assert (old.meta["integrator"], old.meta["substeps"]) == ("rk4", 80)
     e_new = np.abs(new.x[:, 0:2] - fine.x[:, 0:2]).max()
     e_old = np.abs(old.x[:, 0:2] - fine.x[:, 0:2]).max()
@@ -180,7 +180,7 @@ def test_without_friction_the_classical_steps_bit_for_bit(paper_params, rng):
         a = fx.simulate(smooth.plant(), smooth.istsmc(), SINES, 2.0, **smooth.sim_kwargs(0), **kw)
         b = fx.simulate(smooth.plant(), smooth.istsmc(), SINES, 2.0,
                         **{**smooth.sim_kwargs(0), "integrator": "rk4"}, substeps=5, **kw)
-        assert a.meta["substeps"] == 5 and "integrator" not in a.meta
+        assert (a.meta["integrator"], a.meta["substeps"]) == ("rk4", 5)
         for name in ("x", "y", "tau", "tau_applied", "diag"):
             assert np.array_equal(getattr(a, name), getattr(b, name)), name
 
@@ -192,8 +192,10 @@ def test_with_friction_the_default_is_9_eighth_order_steps():
     assert sg.DEFAULT_INTEGRATOR["friction"] == "rk8" and sg.DEFAULT_SUBSTEPS["friction"] == 9
     default = _run(FRICTION.istsmc, SINES, 0.5)
     named = _run(FRICTION.istsmc, SINES, 0.5, integrator="rk8", substeps=9)
-    assert default.meta["substeps"] == 9 and "integrator" not in default.meta
-    assert "integrator" not in named.meta  # the default, named
+    # every run names its integration: a saved result from before the default changed
+    # (80 classical steps) cannot be taken for one of now
+    assert (default.meta["integrator"], default.meta["substeps"]) == ("rk8", 9)
+    assert named.meta == default.meta
     assert np.array_equal(default.x, named.x)
     rk4 = _run(FRICTION.istsmc, SINES, 0.5, integrator="rk4")
     assert (rk4.meta["integrator"], rk4.meta["substeps"]) == ("rk4", 80)
@@ -201,6 +203,8 @@ def test_with_friction_the_default_is_9_eighth_order_steps():
     old = FRICTION.replace(integrator="rk4")
     again = fx.simulate(old.plant(), old.istsmc(), SINES, 0.5, **old.sim_kwargs(0))
     assert np.array_equal(again.x, rk4.x)
+    with pytest.raises(ValueError, match=r"integrator: expected None or one of \['rk4', 'rk8'\], got 'bogus'"):
+        FRICTION.replace(integrator="bogus")
 
 
 def test_unknown_integrator_is_refused(paper_params):

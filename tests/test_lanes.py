@@ -256,7 +256,7 @@ def test_batch_takes_the_integrator_of_single_runs():
     assert all(r.meta["integrator"] == "rk4" and r.meta["substeps"] == 80 for r in batch)
     default = fx.simulate_batch(_plants(p, 2), fx.STSMC.paper(p), SINES, 0.5, workers=1,
                                 friction=kw["friction"])
-    assert all("integrator" not in r.meta and r.meta["substeps"] == 9 for r in default)
+    assert all((r.meta["integrator"], r.meta["substeps"]) == ("rk8", 9) for r in default)
     with pytest.raises(ValueError, match="integrator"):
         fx.simulate_batch(_plants(p, 2), fx.STSMC.paper(p), SINES, 0.5, integrator="euler")
 

@@ -234,3 +234,14 @@ def test_scan_covers_the_full_product():
                              "q_eq_deg", "rho", "stable"}
     # The result the book reports: no reading of Table 2's PID is stable.
     assert not any(r.stable for r in rows)
+
+
+def test_the_sample_map_takes_its_sample_time_from_the_constants():
+    """The law reads Ts from the last constant; so does the map's integration, so a map
+    given another PID's constants runs that PID's loop, not a mix of two sample times."""
+    pa, pb = fx.PID.paper(Ts=0.01), fx.PID.paper(Ts=0.005)
+    z = np.concatenate([[0.1, -0.2, 0.3, 0.1], np.zeros(4), np.zeros(6)])
+    r, pv = np.zeros(10), fx.Params.paper().to_vector()
+    got = np.array(ps.sample_map(pa)(z, r, pb.constants(), pv))
+    want = np.array(ps.sample_map(pb)(z, r, pb.constants(), pv))
+    assert np.array_equal(got, want)
