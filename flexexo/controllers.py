@@ -110,6 +110,21 @@ class Controller:
         raise NotImplementedError
 
     # -- shared ------------------------------------------------------------
+    @staticmethod
+    def sample_time_in(k):
+        """The sample time [s] in a law's constants ``k``: their last entry (see :meth:`constants`).
+
+        Parameters
+        ----------
+        k : casadi.SX or casadi.MX
+            A column of :meth:`constants` (a symbol, in a graph).
+
+        Returns
+        -------
+        casadi.SX or casadi.MX
+        """
+        return k[k.numel() - 1]
+
     @property
     def law(self) -> ca.Function:
         """``law(xc, y, r, k) -> (tau, xc_next, diag)`` as a CasADi Function.
@@ -393,7 +408,7 @@ class PID(Controller):
         n_p = len(PARAM_NAMES) if with_gravity else 0
         n_k = 6 + n_p + (len(PARAM_NAMES) if feedback == "motor" else 0) + 1
         xc, y, r, k = ca.SX.sym("xc", 6), ca.SX.sym("y", 8), ca.SX.sym("r", 10), ca.SX.sym("k", n_k)
-        kp, ki, kd, Ts = k[0:2], k[2:4], k[4:6], k[n_k - 1]
+        kp, ki, kd, Ts = k[0:2], k[2:4], k[4:6], Controller.sample_time_in(k)
         integ, dfilt, e_prev = xc[0:2], xc[2:4], xc[4:6]
         grav = casadi_function("gravity_vector")
         at_rest = lambda q: ca.vertcat(q, ca.SX.zeros(6))  # gravity_vector takes a full state
@@ -530,7 +545,7 @@ class SuperTwisting(Controller):
         n_p = len(PARAM_NAMES)
         xc, y, r, k = (ca.SX.sym("xc", 2), ca.SX.sym("y", 8), ca.SX.sym("r", 10),
                        ca.SX.sym("k", 8 + n_p))
-        c, k1, k2, p, Ts = k[0:3], k[3], k[4], k[5:5 + n_p], k[7 + n_p]
+        c, k1, k2, p, Ts = k[0:3], k[3], k[4], k[5:5 + n_p], Controller.sample_time_in(k)
         z = xc
         s = casadi_function("sliding_variable")(y, r, c, p)
         # ṡ = u_m for the nominal model; the discretization says how u_m and z⁺ follow from s, z

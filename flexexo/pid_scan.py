@@ -250,7 +250,7 @@ def _build_sample_function(n_k: int, Ts: float, substeps: int, law: ca.Function)
     # the simulator's own integration of one sample under the held torque, over the sample
     # time the law reads too: the last constant
     step = _substep_function(substeps, False, substeps)
-    x = step(x, tau, ca.MX.zeros(4), p, ca.MX.zeros(10), k[n_k - 1])
+    x = step(x, tau, ca.MX.zeros(4), p, ca.MX.zeros(10), PID.sample_time_in(k))
     z_next = ca.vertcat(x, xc_next)
     F = ca.Function("pid_sample", [z, r, k, p], [z_next], ["z", "r", "k", "p"], ["z_next"])
     J = ca.Function("pid_sample_jac", [z, r, k, p], [ca.jacobian(z_next, z)],

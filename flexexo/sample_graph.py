@@ -256,8 +256,7 @@ def _sample_function(controller: Controller, substeps: int, with_friction: bool 
     a_sym, res_sym, n_sym = ca.SX.sym("a", 4), ca.SX.sym("res", 4), ca.SX.sym("n", 4)
     quant = ca.Function("quantize", [a_sym, n_sym, res_sym], [_quantize(a_sym + n_sym, res_sym, ca)])
     meas = quant(ca.vertcat(x[0:2], x[4:6]), noise, res)
-    # The sample time is the controller's last constant (Controller.constants).
-    Ts = kc[kc.numel() - 1]
+    Ts = Controller.sample_time_in(kc)
     zest_next, est_rates = est.update(zest, meas, Ts, xp=ca)
     rates = ca.if_else(diff_flag > 0, est_rates, ca.vertcat(x[2:4], x[6:8]))
     y = ca.vertcat(meas[0:2], rates[0:2], meas[2:4], rates[2:4])

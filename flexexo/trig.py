@@ -65,21 +65,12 @@ def _odd(q):
     return ca.logic_or(q == 1.0, q == -1.0)
 
 
-def _quadrant(y, q):
-    """``(sin x, cos x)`` from the reduced angle ``y`` and the quadrant ``q`` of :func:`_reduce`."""
-    ks, kc, odd = _ksin(y), _kcos(y), _odd(q)
-    vs = ca.if_else(odd, kc, ks)
-    vc = ca.if_else(odd, ks, kc)
-    return (ca.if_else(ca.logic_or(q == -2.0, q == -1.0), -vs, vs),
-            ca.if_else(ca.logic_or(q == 1.0, q == -2.0), -vc, vc))
-
-
 def sincos(x):
     """``(sin(x), cos(x))`` of a CasADi expression, from one reduction and one pair of kernels.
 
-    Each is the same float as :func:`sin` and :func:`cos` give alone (the
-    same operations on the same values); sharing them saves about half the
-    operations where both are needed (99 instead of 149), as in the model's Functions.
+    :func:`sin` and :func:`cos` are its two halves; where both are needed, as
+    in the model's Functions, one call instead of two takes 99 operations
+    instead of 149, with the same floats.
 
     Parameters
     ----------
@@ -90,7 +81,11 @@ def sincos(x):
     -------
     (casadi.SX, casadi.SX) or (casadi.MX, casadi.MX)
     """
-    return _quadrant(*_reduce(x))
+    y, q = _reduce(x)
+    ks, kc, odd = _ksin(y), _kcos(y), _odd(q)
+    vs, vc = ca.if_else(odd, kc, ks), ca.if_else(odd, ks, kc)
+    return (ca.if_else(ca.logic_or(q == -2.0, q == -1.0), -vs, vs),
+            ca.if_else(ca.logic_or(q == 1.0, q == -2.0), -vc, vc))
 
 
 def sin(x):
