@@ -26,13 +26,14 @@ from flexexo.controllers import ISTSMC, PID, STSMC, Controller, SuperTwisting
 from flexexo.references import Constant, Reference, Sine, Step
 from flexexo.disturbances import ActuatorFault, ExternalTorque, Friction
 from flexexo.sensors import Sensor
+from flexexo.loss import LossCriterion
 from flexexo.results import SimulationResult, load_result
 from flexexo.simulation import rest_state, simulate
 from flexexo.batch import simulate_batch
 
 __all__ += ["Controller", "PID", "STSMC", "ISTSMC", "SuperTwisting", "Constant", "Step", "Sine",
             "Reference", "Friction", "Sensor", "ActuatorFault", "ExternalTorque",
-            "SimulationResult", "simulate", "simulate_batch", "rest_state", "load_result"]
+            "LossCriterion", "SimulationResult", "simulate", "simulate_batch", "rest_state", "load_result"]
 
 from flexexo.export import CExport, export_c, replay_c, replay_python
 

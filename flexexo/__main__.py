@@ -12,7 +12,7 @@ Exit status
 that does not apply, a ``--name`` that is not a plain file stem: one line on
 stderr names the option); 3 I/O error (``--out`` or ``--snapshot`` cannot be
 created or written: one line names the path; checked before any run);
-4 ``simulate`` only: the run diverged (its outputs are still written, and
+4 ``simulate`` only: the run diverged or lost the arm (its outputs are still written, and
 stderr gives the time); 141 stdout was closed early (``… | head``): the rest
 of the output is dropped without a traceback.
 """
@@ -48,8 +48,8 @@ exit status:
        the option)
   3    I/O error: --out cannot be created or written (one line on stderr
        names the path); checked before the run
-  4    the simulation diverged: the outputs are still written and stderr
-       gives the time of divergence
+  4    the simulation diverged or lost the arm: the outputs are still written and stderr
+       says why and when
   141  stdout was closed early (e.g. piped into head); the rest of the output
        is dropped quietly
 """
@@ -79,7 +79,7 @@ exit status:
 """
 
 _EPILOG_MAIN = """\
-exit status: 0 success, 2 bad input, 3 I/O error, 4 the simulation diverged
+exit status: 0 success, 2 bad input, 3 I/O error, 4 the simulation diverged or lost the arm
 (simulate), 141 stdout closed early; see each command's --help.
 """
 
@@ -586,7 +586,7 @@ def main(argv=None) -> int:
     -------
     int
         The exit status: 0 success, 2 bad input, 3 I/O error, 4 the
-        simulation diverged, 141 stdout closed early.
+        simulation diverged or lost the arm, 141 stdout closed early.
     """
     try:
         try:

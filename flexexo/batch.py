@@ -13,8 +13,9 @@ from flexexo.references import Reference
 from flexexo.model import casadi_function
 from flexexo.params import PARAM_NAMES, Params
 from flexexo.sample_graph import _integrator
+from flexexo.loss import DEFAULT_LOSS
 from flexexo.simulation import (_check, _check_memory, _check_start, _default_substeps,
-                                _disturbances, _finish, _horizon, _initial_augmented_state,
+                                _disturbances, _finish, _horizon, _initial_augmented_state, _loss,
                                 _compile_flag, _Inputs, _meta, _record_every, _Recording,
                                 _settings_vector)
 
@@ -195,7 +196,7 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
     **kwargs
         Keywords of :func:`~flexexo.simulation.simulate`: ``x0``, ``substeps``, ``sensor``,
         ``friction``, ``disturbances``, ``tau_max``, ``bounds``, ``compile``,
-        ``record_every``, ``integrator``.
+        ``record_every``, ``integrator``, ``loss``.
 
     Returns
     -------
@@ -248,7 +249,7 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
     if "method" in kwargs:
         raise ValueError("method: simulate_batch always runs the compiled path")
     allowed = {"x0", "substeps", "sensor", "friction", "disturbances", "tau_max", "bounds",
-               "compile", "record_every", "integrator"}
+               "compile", "record_every", "integrator", "loss"}
     unknown = set(kwargs) - allowed
     if unknown:
         raise ValueError(f"simulate_batch: unknown keyword(s) {sorted(unknown)}; expected some of {sorted(allowed)}")
@@ -286,6 +287,8 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
     if every > 1:
         base_meta["record_every"] = every
     base_meta["integrator"] = integrator
+    loss = _loss(kwargs.get("loss", DEFAULT_LOSS))
+    base_meta["loss"] = None if loss is None else loss.describe()
     xa0s, Ps, metas = [], [], []
     for plant, x in zip(plants, x0s):
         xa0s.append(_initial_augmented_state(controller, x, first, sensor))

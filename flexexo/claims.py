@@ -67,8 +67,10 @@ RULES = {
 COMMON_RULES = (
     "a claim whose premise fails is not testable (for example, 'PID loses stability after the "
     "fault' when the PID was unstable before it)",
-    "a claim about a controller whose run diverged is not reproduced",
-    "a comparison against a controller whose run diverged is not testable",
+    "a claim about a controller whose run was lost (flexexo.loss: a joint past ±π, an error "
+    "above 1 rad held 0.5 s, or the drive pinned at its limit for 1 s) or diverged is not "
+    "reproduced",
+    "a comparison against a controller whose run was lost or diverged is not testable",
     "numbers are means over the seeds; scenarios with exact sensors have one seed",
     "an abstract row rests on a case row: it shows that row's verdict and is not counted again",
 )
@@ -560,6 +562,12 @@ def _stat(values):
     return float("nan"), None
 
 
+def _failed_as(failed) -> str:
+    """'lost', 'diverged' or 'lost or diverged' for the runs (status dicts) that did not finish."""
+    kinds = {f.get("status", "diverged") for f in failed}
+    return "lost or diverged" if len(kinds) > 1 else kinds.pop()
+
+
 def judge(spec: ClaimSpec, numbers: list, scenario: str = "") -> Verdict:
     """Judge one claim from a scenario's numbers (one dict per seed).
 
@@ -596,13 +604,13 @@ def judge(spec: ClaimSpec, numbers: list, scenario: str = "") -> Verdict:
             return mk("not testable", "—", f"premise failed: {spec.premise_text} "
                       f"(in {seeds - sum(ok)} of {seeds} seeds)")
     for name in spec.subjects + spec.comparators:
-        diverged = [n[case][name]["t_end"] for n in numbers if not n[case][name]["ok"]] \
-            if name in runs else []
-        if diverged:
+        failed = [n[case][name] for n in numbers if not n[case][name]["ok"]] if name in runs else []
+        if failed:
             role = "subject" if name in spec.subjects else "comparator"
             verdict = "not reproduced" if role == "subject" else "not testable"
-            return mk(verdict, f"{name} diverged", f"{name} diverged at t = {min(diverged):.2f} s "
-                      f"(in {len(diverged)} of {seeds} seeds)")
+            how = _failed_as(failed)
+            return mk(verdict, f"{name} {how}", f"{name} {how} at t = "
+                      f"{min(f['t_end'] for f in failed):.2f} s (in {len(failed)} of {seeds} seeds)")
     values = [MEASURES[spec.measure](n) for n in numbers]
     if spec.rule == "order":
         verdict = judge_order(values)

@@ -82,7 +82,7 @@ def numbers_table(numbers: dict, case: str, keys, fields: dict) -> str:
     Returns
     -------
     str
-        A run that diverged shows the time it diverged instead of its
+        A run that was lost or diverged shows that and when instead of its
         numbers; entries of the case that are not runs (Case 3's lists) are
         skipped.
 
@@ -100,7 +100,8 @@ def numbers_table(numbers: dict, case: str, keys, fields: dict) -> str:
             if not isinstance(d, dict):
                 continue
             if not d.get("ok", True):
-                cells = [f"diverged at t = {fmt(d['t_end'], 4)} s"] + ["—"] * (len(fields) - 1)
+                cells = ([f"{d.get('status', 'diverged')} at t = {fmt(d['t_end'], 4)} s"]
+                         + ["—"] * (len(fields) - 1))
             else:
                 cells = []
                 for field, unit in fields.values():

@@ -24,11 +24,12 @@ import numpy as np
 
 from flexexo import metrics
 from flexexo.claims import CLAIMS, VERDICT_LABELS, VERDICTS, judge
+from flexexo.loss import DEFAULT_LOSS, LossCriterion, loss_measures
 from flexexo.scenarios import LADDER, SCENARIOS, Assumptions, Scenario, sine_reference, step_reference
 from flexexo.simulation import ActuatorFault, ExternalTorque, simulate
 
 __all__ = ["SCHEMA", "CASES", "Matrix", "run_case", "case_numbers", "run_scenario", "run_all",
-           "load_or_run", "fingerprint", "fault_perturbation", "OUTPUT_ENTRIES", "judge_all", "write_snapshot", "md_cell", "plausibility", "T_STEP", "T_FAULT", "T_SINE",
+           "load_or_run", "fingerprint", "run_record", "fault_perturbation", "OUTPUT_ENTRIES", "judge_all", "write_snapshot", "md_cell", "plausibility", "T_STEP", "T_FAULT", "T_SINE",
            "FAULT_TIME", "FAULT_GAIN", "CASE3_LAMBDAS", "TS_SWEEP", "STEADY", "CASE3_WINDOW",
            "RMSE_WINDOW", "SPEED_LIMIT", "WINDUP_LIMIT", "TRACKS_FRACTION", "peak_near_reversal",
            "REVERSAL_FROM", "PEAK_BAND", "REVERSAL_WINDOW"]
@@ -147,7 +148,52 @@ def run_case(case: str, a: Assumptions, seed: int = 0) -> dict:
 
 
 def _status(r) -> dict:
-    return {"ok": r.ok, "t_end": float(r.t[-1] + r.meta["Ts"])}
+    """``ok``, ``status`` and ``t_end`` (when the run stopped [s]) of a run, and for a lost
+    run ``lost_since``, when the stretch that lost it began [s]."""
+    t_end = float(r.t[-1] + r.meta["Ts"]) if len(r.t) else 0.0
+    out = {"ok": r.ok, "status": r.status, "t_end": t_end}
+    if r.status == "lost":
+        out["lost_since"] = float(r.meta["lost"]["since"])
+    return out
+
+
+def _status_of_all(runs) -> dict:
+    """The status of several runs judged together: ``ok`` if all finished, else ``diverged``
+    if one diverged, else ``lost``; ``t_end`` the earliest stop [s]."""
+    sts = [_status(r) for r in runs]
+    kinds = {st["status"] for st in sts}
+    status = "diverged" if "diverged" in kinds else ("lost" if "lost" in kinds else "ok")
+    return {"ok": status == "ok", "status": status, "t_end": min(st["t_end"] for st in sts)}
+
+
+def _trouble_from(st: dict) -> float:
+    """When a run's trouble began [s]: inf for a finished run, the start of the stretch that
+    lost the arm for a lost one, the stop for a diverged one."""
+    if st["ok"]:
+        return math.inf
+    return st.get("lost_since", st["t_end"])
+
+
+def run_record(r) -> dict:
+    """How one run ended and how near it came to each loss limit (every run of every seed).
+
+    Parameters
+    ----------
+    r : SimulationResult
+
+    Returns
+    -------
+    dict
+        ``status``, ``message``, ``t_end`` [s] (and ``lost_since`` [s] for a
+        lost run), and the measures of :func:`flexexo.loss.loss_measures`
+        over the run's samples: ``max_abs_q_rad``, ``longest_error_over_s``,
+        ``longest_pinned_s``, ``max_windup_rad``.
+    """
+    st = _status(r)
+    del st["ok"]
+    return {**st, "message": r.message,
+            **loss_measures(r.t, r.q, r.theta, r.error, r.tau, np.asarray(r.meta["tau_max"], float),
+                            LossCriterion(**r.meta["loss"]) if r.meta.get("loss") else DEFAULT_LOSS)}
 
 
 def _amplitude(a: Assumptions, which: str) -> float:
@@ -206,7 +252,7 @@ def case_numbers(case: str, runs: dict, a: Assumptions) -> dict:
         amp = _amplitude(a, a.case2_reference)
         for n, r in runs.items():
             st = _status(r)
-            before = r.ok or st["t_end"] > FAULT_TIME
+            before = _trouble_from(st) > FAULT_TIME
             d = {**st, "stable_before_fault": before, "diverged_after_fault": before and not r.ok,
                  "band_deg": math.nan, "recovery_s": math.inf}
             if r.ok:
@@ -222,7 +268,7 @@ def case_numbers(case: str, runs: dict, a: Assumptions) -> dict:
             rm.append(math.degrees(metrics.rmse(r.t[w], r.error[w, 1])) if r.ok else math.nan)
             ch.append(metrics.chattering_index(r.t[w], r.tau[w, 1]) if r.ok else math.nan)
         rs = list(runs.values())
-        out = {"ISTSMC": {"ok": all(r.ok for r in rs), "t_end": min(_status(r)["t_end"] for r in rs)},
+        out = {"ISTSMC": _status_of_all(rs),
                "lambdas": list(CASE3_LAMBDAS), "rmse_deg": rm, "chattering_Nm_per_s": ch}
     elif case == "case4":
         amps = (math.radians(15.0), math.radians(20.0))
@@ -263,9 +309,7 @@ def case_numbers(case: str, runs: dict, a: Assumptions) -> dict:
                 rm[f"{Ts * 1e3:g}"] = (math.degrees(metrics.rmse(r.t[w], r.error[w, 1]))
                                        if r.ok and w.sum() > 1 else math.inf)
             lo, hi = rm[f"{TS_SWEEP[0] * 1e3:g}"], rm[f"{TS_SWEEP[-1] * 1e3:g}"]
-            out[name] = {"ok": all(r.ok for r in rs.values()),
-                         "t_end": min(_status(r)["t_end"] for r in rs.values()),
-                         "rmse_deg": rm, "growth": hi / lo if math.isfinite(hi) and lo > 0 else math.inf}
+            out[name] = {**_status_of_all(rs.values()), "rmse_deg": rm, "growth": hi / lo if math.isfinite(hi) and lo > 0 else math.inf}
     else:
         raise ValueError(f"case: expected one of {list(CASES)}, got {case!r}")
     return out
@@ -463,12 +507,14 @@ def run_scenario(sc: Scenario, seed: int = 0, save_dir=None) -> dict:
     -------
     dict
         ``{case: numbers}`` for every case of :data:`CASES`, plus
-        ``"plausibility"``.
+        ``"plausibility"`` and ``"runs"``: ``{case: {run name: run_record(run)}}``
+        (:func:`run_record`) for every run.
     """
     a = sc.assumptions
     runs = {case: run_case(case, a, seed) for case in CASES}
     numbers = {case: case_numbers(case, runs[case], a) for case in CASES}
     numbers["plausibility"] = plausibility(runs, a, numbers)
+    numbers["runs"] = {case: {name: run_record(r) for name, r in runs[case].items()} for case in CASES}
     if save_dir is not None:
         folder = Path(save_dir)
         folder.mkdir(parents=True, exist_ok=True)

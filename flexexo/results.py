@@ -37,8 +37,11 @@ class SimulationResult:
     diag : (N, 4) array
         ``[s, z]`` for sliding-mode controllers, ``[e, ∫e]`` for PID.
     status : str
-        ``"ok"``, or ``"diverged"`` if the state went non-finite or left the
-        bounds; the arrays then stop at the last sample inside them.
+        ``"ok"``; ``"diverged"`` if the state went non-finite or left the
+        bounds (the arrays then stop at the last sample inside them); or
+        ``"lost"`` if the run met its loss criterion (``meta["loss"]``, see
+        :class:`flexexo.loss.LossCriterion`; the arrays stop before the
+        sample at which the loss was declared).
     message : str
         Human-readable account of the run's end.
     meta : dict
@@ -279,8 +282,8 @@ def load_result(path) -> SimulationResult:
     :meth:`SimulationResult.save`, all float64 with consistent shapes (``t``
     (N,), ``x`` and ``y`` (N, 8), ``tau`` and ``tau_applied`` (N, 2), ``ref``
     (N, 10), ``diag`` (N, 4)), and a ``meta_json`` string holding a JSON
-    object with ``meta`` (an object), ``status`` (``"ok"`` or
-    ``"diverged"``), ``message`` (a string) and ``format``
+    object with ``meta`` (an object), ``status`` (``"ok"``,
+    ``"diverged"`` or ``"lost"``), ``message`` (a string) and ``format``
     (``"flexexo.result/1"``). Files written before the format was recorded
     have no ``format`` and are read as version 1; any other ``format`` is
     refused. Nothing is unpickled (``allow_pickle=False``).
@@ -377,8 +380,8 @@ def load_result(path) -> SimulationResult:
                   f"version of flexexo?)")
     if not isinstance(info["meta"], dict):
         raise bad(f"has meta of JSON type {type(info['meta']).__name__}, expected an object")
-    if info["status"] not in ("ok", "diverged"):
-        raise bad(f"has status {info['status']!r}, expected 'ok' or 'diverged'")
+    if info["status"] not in ("ok", "diverged", "lost"):
+        raise bad(f"has status {info['status']!r}, expected 'ok', 'diverged' or 'lost'")
     if not isinstance(info["message"], str):
         raise bad(f"has message of JSON type {type(info['message']).__name__}, expected a string")
     return SimulationResult(**{k: arrays[k] for k in SimulationResult._ARRAYS},

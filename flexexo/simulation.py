@@ -25,6 +25,7 @@ import numpy as np
 
 from flexexo import _validation as v
 from flexexo import engine, layouts
+from flexexo.loss import DEFAULT_LOSS, LossCriterion, first_loss
 from flexexo.trig import MAX_ANGLE_BOUND
 from flexexo.controllers import Controller
 from flexexo.disturbances import ActuatorFault, ExternalTorque, Friction
@@ -329,7 +330,8 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
              x0=None, substeps: int | None = None, sensor: Sensor | None = None,
              friction: Friction | None = None, disturbances=(), tau_max=None,
              bounds=(50.0, 500.0), method: str = "compiled", compile: bool = True,
-             record_every: int = 1, integrator: str | None = None) -> SimulationResult:
+             record_every: int = 1, integrator: str | None = None,
+             loss: LossCriterion | None = DEFAULT_LOSS) -> SimulationResult:
     """Simulate the sampled-data closed loop.
 
     Parameters
@@ -384,13 +386,21 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
         a compiled run (``benchmarks/bench_friction.py``). A run's ``meta``
         names its integrator (files saved before the default with friction
         changed name it only when it was not the default, then ``"rk4"``).
+    loss : LossCriterion or None
+        When the run has lost the arm (:class:`flexexo.loss.LossCriterion`:
+        a joint beyond ±π, an error above 1 rad held 0.5 s, a torque pinned
+        at ``tau_max`` for 1 s), checked on the kept samples of a run that
+        stayed inside ``bounds``; None checks only the bounds. Recorded in
+        ``meta["loss"]``.
 
     Returns
     -------
     SimulationResult
         Sampled at ``t = 0, Ts, …`` (or every ``record_every``-th of them);
         ``status`` is ``"diverged"`` (and the arrays stop early) if the run
-        left ``bounds``.
+        left ``bounds``, ``"lost"`` (the arrays stop before the sample at which
+        the loss is declared; the message says why and when) if it met
+        ``loss``, else ``"ok"``.
 
     Raises
     ------
@@ -437,6 +447,7 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
     if every > 1:
         meta["record_every"] = every
     meta["integrator"] = integrator
+    meta["loss"] = None if _loss(loss) is None else loss.describe()
     rec_inputs = _Recording(inputs, every)
     if method == "compiled":
         horizon = _horizon(controller, substeps, compile, friction is not None,
@@ -568,14 +579,27 @@ def _python_loop(controller, Ts, substeps, xa0, inputs, n, P, every, bounds, est
 
 
 def _finish(run, recording, Ts, n, bounds, meta):
-    """The result of a run: its kept records, status and message."""
+    """The result of a run: its kept records, status and message.
+
+    A run that stayed inside ``bounds`` is then checked against the loss
+    criterion named in ``meta["loss"]`` (none if absent or None): a lost run
+    keeps the samples before the one at which its loss is declared.
+    """
     rec, stopped = run
     every = meta.get("record_every", 1)
     t = (np.arange(len(rec)) * every) * Ts  # the same floats as the full run's t[::every]
+    ref = recording.reference(len(rec))
     if stopped is None:
         status = "ok"
         kept = "" if every == 1 else f", kept {len(rec)} (one in {every})"
         message = f"completed {n} samples to t = {n * Ts:.4g} s{kept}"
+        lost = _loss_of(rec, ref, t, meta)
+        if lost is not None:
+            status = "lost"
+            message = (f"lost at t = {lost.t:.4g} s: {lost.reason}; the result stops at the "
+                       f"sample before")
+            rec, ref, t = rec[:lost.index], ref[:lost.index], t[:lost.index]
+            meta["lost"] = {"t": lost.t, "since": lost.since, "reason": lost.reason}
     else:
         status = "diverged"
         message = (f"diverged at t = {stopped * Ts:.4g} s: the state went non-finite or left the "
@@ -584,8 +608,25 @@ def _finish(run, recording, Ts, n, bounds, meta):
     meta["status"] = status
     blk = layouts.RECORD.split(rec)
     return SimulationResult(t=t, x=blk["x"], y=blk["y"], tau=blk["tau"],
-                            tau_applied=blk["tau_applied"], ref=recording.reference(len(rec)),
+                            tau_applied=blk["tau_applied"], ref=ref,
                             diag=blk["diag"], status=status, message=message, meta=meta)
+
+
+def _loss_of(rec, ref, t, meta):
+    """The :class:`~flexexo.loss.Loss` of a finished run's records, or None."""
+    if meta.get("loss") is None or len(rec) == 0:
+        return None
+    blk = layouts.RECORD.split(rec)
+    q = blk["x"][:, 0:2]
+    return first_loss(t, q, ref[:, 0:2] - q, blk["tau"], np.asarray(meta["tau_max"], dtype=float),
+                      LossCriterion(**meta["loss"]))
+
+
+def _loss(loss):
+    """``loss`` checked: a LossCriterion or None."""
+    if loss is not None and not isinstance(loss, LossCriterion):
+        raise ValueError(f"loss: expected a flexexo.LossCriterion or None, got {loss!r}")
+    return loss
 
 
 def _version():

@@ -131,7 +131,7 @@ def test_no_ordering_verdict_inside_the_seed_spread(reproduction):
             continue
         for s in SCENARIOS:
             v = matrix.verdicts[c.id][s.key]
-            if v.verdict not in ("reproduced", "not reproduced") or "diverged" in v.measured:
+            if v.verdict not in ("reproduced", "not reproduced") or v.measured.endswith(("diverged", "lost")):
                 continue
             pairs = list(zip(*[claims.MEASURES[c.measure](n) for n in numbers[s.key]]))
             for seeds in pairs:
@@ -359,3 +359,48 @@ def test_rate_estimator_choice_holds(reproduction):
         L = np.array(scenarios.RATE_CANDIDATES[label].L)
         bound = np.abs(deriv).max(axis=0)
         assert np.all(L >= 1.9 * bound) and np.all(L <= 2.6 * bound), (label, L, bound)
+
+
+# --------------------------------------------------------------------------- lost is lost
+def test_no_saved_run_that_lost_the_arm_counts_as_finished(reproduction):
+    """An independent scan of every saved run's signals: a joint beyond ±π, or an error above
+    1 rad for over 0.5 s, is never status "ok"; every lost run's message says why and when."""
+    out = reproduction[0]
+    scanned = 0
+    for folder in sorted(p for p in (out / "data").iterdir() if p.is_dir()):
+        for f in folder.glob("*.npz"):
+            r = fx.load_result(f)
+            scanned += 1
+            if r.status == "lost":
+                assert r.message.startswith("lost at t = ") and "since t = " in r.message \
+                    or "range" in r.message, f
+                continue
+            if r.status != "ok":
+                continue
+            assert np.all(np.abs(r.q) <= math.pi), f
+            for j in (0, 1):
+                over = np.abs(r.error[:, j]) > 1.0
+                longest, run = 0, 0
+                for flag in over:
+                    run = run + 1 if flag else 0
+                    longest = max(longest, run)
+                assert (longest - 1) * r.meta["Ts"] < 0.5 - 1e-9, (f, j, longest)
+    assert scanned > 100
+
+
+def test_every_run_of_every_seed_records_its_loss_measures_within_the_limits(reproduction):
+    _, _, numbers = reproduction
+    for key, seeds in numbers.items():
+        for seed, n in enumerate(seeds):
+            for case in reproduce.CASES:
+                runs = n["runs"][case]
+                assert runs, (key, seed, case)
+                for name, rec in runs.items():
+                    assert {"max_abs_q_rad", "longest_error_over_s", "longest_pinned_s",
+                            "max_windup_rad"} <= set(rec), (key, seed, case, name)
+                    if rec["status"] == "ok":
+                        assert rec["max_abs_q_rad"] <= math.pi, (key, seed, case, name)
+                        assert rec["longest_error_over_s"] < 0.5 + 1e-9, (key, seed, case, name)
+                        assert rec["longest_pinned_s"] < 1.0 + 1e-9, (key, seed, case, name)
+                    elif rec["status"] == "lost":
+                        assert rec["message"].startswith(f"lost at t = {rec['t_end']:.4g} s: ")

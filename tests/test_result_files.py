@@ -235,7 +235,7 @@ BAD_FILES = {
     "unknown_key": (lambda d, r: _npz_with(d, r, info_changes={"extra": 1}),
                     r"unexpected \['extra'\]"),
     "status_maybe": (lambda d, r: _npz_with(d, r, info_changes={"status": "maybe"}),
-                     "has status 'maybe', expected 'ok' or 'diverged'"),
+                     "has status 'maybe', expected 'ok', 'diverged' or 'lost'"),
     "meta_a_list": (lambda d, r: _npz_with(d, r, info_changes={"meta": [1]}),
                     "has meta of JSON type list"),
     "message_a_number": (lambda d, r: _npz_with(d, r, info_changes={"message": 3}),
