@@ -349,6 +349,8 @@ def matrix_html(matrix, kinds=("rung", "history"), root: str = "..") -> str:
             v = matrix.verdicts[c.id][s.key]
             shown = v.measured if v.verdict == "see row" else v.verdict
             text = _NICE[shown].split(" ")[0] if v.verdict != "see row" else "↑ " + _NICE[shown].split(" ")[0]
+            if v.verdict != "see row" and v.agree is not None and v.seeds > 1:
+                text += f" <small>{v.agree}/{v.seeds}</small>"  # seeds that agree, each judged alone
             tip = esc(f"{s.label}: {shown}. {v.measured}. {v.reason}", quote=True)
             body = f'<a href="{href}" title="{tip}">{text}</a>' if href else f'<span title="{tip}">{text}</span>'
             cells.append(f'<td style="background:{COLOURS[shown]};text-align:center">{body}</td>')

@@ -166,6 +166,16 @@ def _status_of_all(runs) -> dict:
     return {"ok": status == "ok", "status": status, "t_end": min(st["t_end"] for st in sts)}
 
 
+def _gravity(q, p) -> np.ndarray:
+    """G(q) of ``p`` at every row of ``q`` (N, 2) [N·m]."""
+    from flexexo.model import casadi_function
+
+    x = np.zeros((8, len(q)))
+    x[0:2] = np.asarray(q, dtype=float).T
+    fn = casadi_function("gravity_vector").map(len(q))
+    return np.array(fn(x, np.repeat(p.to_vector()[:, None], len(q), axis=1)), dtype=float).T
+
+
 def _trouble_from(st: dict) -> float:
     """When a run's trouble began [s]: inf for a finished run, the start of the stretch that
     lost the arm for a lost one, the stop for a diverged one."""
@@ -221,10 +231,14 @@ def case_numbers(case: str, runs: dict, a: Assumptions) -> dict:
         ``"ok"`` and ``"t_end"`` (when the run stopped [s]). Case 1:
         ``overshoot_pct`` [% of the step], ``time_to_track_s`` [s]. Case 2:
         ``stable_before_fault``, ``diverged_after_fault``, ``band_deg``
-        [deg], ``recovery_s`` [s]. Case 4 (runs that did not diverge):
-        ``time_to_track_s`` [s] of the slower joint, per joint (2 values)
-        ``rmse_deg``, ``steady_error_deg``, ``reversal_error_deg`` [deg],
-        ``peak_torque_Nm`` [N·m], ``chattering_Nm_per_s`` [N·m/s], and
+        [deg], ``recovery_s`` [s]; Case 1 also ``reached_band``, whether
+        |e2| ever came within the tracking band. Case 4 (runs that
+        finished): ``time_to_track_s`` [s] of the slower joint, per joint (2
+        values) ``rmse_deg``, ``steady_error_deg``, ``reversal_error_deg``
+        [deg], ``peak_torque_Nm`` and ``peak_torque_net_Nm`` (of ``τ −
+        G(q)``, G of the controllers' model) [N·m], ``chattering_Nm_per_s``
+        [N·m/s], ``tracks`` (both joints' RMS error below
+        :data:`TRACKS_FRACTION` of the amplitude), and
         ``t_max_error_s``, ``reversal_times_s`` [s],
         ``max_error_near_reversal`` (:func:`peak_near_reversal`; NaN where
         undecided). Case 3 is one entry ``"ISTSMC"``
@@ -244,10 +258,13 @@ def case_numbers(case: str, runs: dict, a: Assumptions) -> dict:
     if case == "case1":
         target = math.radians(a.step_deg)
         for n, r in runs.items():
+            band = a.track_band * target
             out[n] = {**_status(r),
                       "overshoot_pct": metrics.overshoot(r.t, r.q[:, 1], target, y0=0.0) if r.ok else math.nan,
-                      "time_to_track_s": (metrics.time_to_track(r.t, r.error[:, 1], a.track_band * target)
-                                          if r.ok else math.inf)}
+                      "time_to_track_s": (metrics.time_to_track(r.t, r.error[:, 1], band)
+                                          if r.ok else math.inf),
+                      # "no overshoot" means something only of a run that got there
+                      "reached_band": bool(r.ok and np.any(np.abs(r.error[:, 1]) <= band))}
     elif case == "case2":
         amp = _amplitude(a, a.case2_reference)
         for n, r in runs.items():
@@ -283,6 +300,7 @@ def case_numbers(case: str, runs: dict, a: Assumptions) -> dict:
                     rev.append(math.degrees(float(np.mean(errs))) if errs.size else math.nan)
                     revt = times if j == 0 else revt
                 after = r.t >= REVERSAL_FROM  # the start-up transient is not a reversal error
+                net = r.tau - _gravity(r.q, a.model())  # the torque beyond holding the arm up
                 tmax = float(r.t[after][np.argmax(np.abs(r.error[after, 0]))])
                 d.update({
                     "time_to_track_s": max(metrics.time_to_track(r.t, r.error[:, j], a.track_band * amps[j])
@@ -297,6 +315,9 @@ def case_numbers(case: str, runs: dict, a: Assumptions) -> dict:
                     "max_error_near_reversal": _undecided_as_nan(
                         peak_near_reversal(r.t[after], r.error[after, 0], revt)),
                     "peak_torque_Nm": [float(np.max(np.abs(r.tau[:, j]))) for j in (0, 1)],
+                    "peak_torque_net_Nm": [float(np.max(np.abs(net[:, j]))) for j in (0, 1)],
+                    "tracks": all(metrics.rmse(r.t[late], r.error[late, j]) < TRACKS_FRACTION * amps[j]
+                                  for j in (0, 1)),
                     "chattering_Nm_per_s": [metrics.chattering_index(r.t, r.tau[:, j]) for j in (0, 1)],
                 })
             out[n] = d
@@ -688,7 +709,9 @@ class Matrix:
             else:
                 up, flag = self.holds_up_to(c.id)
                 up = md_cell(up) + (" (fails, then holds again)" if flag else "")
-            cells = [short[v.verdict] if v.verdict != "see row" else f"↑ {short[v.measured]}"
+            cells = [(short[v.verdict] + (f" ({v.agree} of {v.seeds} seeds)"
+                                          if v.agree is not None and v.seeds > 1 else ""))
+                     if v.verdict != "see row" else f"↑ {short[v.measured]}"
                      for v in (self.verdicts[c.id][s.key] for s in cols)]
             lines.append(f"| {text} | {md_cell(c.where)} | " + " | ".join(cells) + f" | {up} |")
         return head + "\n".join(lines)

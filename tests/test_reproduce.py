@@ -10,7 +10,7 @@ import pytest
 
 import flexexo as fx
 from flexexo import claims, reproduce, report
-from flexexo.claims import CLAIMS, ClaimSpec, judge, judge_number, judge_order
+from flexexo.claims import CLAIMS, judge, judge_number, judge_order
 from flexexo.scenarios import LADDER, SCENARIOS, scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -105,46 +105,58 @@ def test_verdicts_match_the_reviewed_snapshot(reproduction):
                       f"--snapshot book/data/verdict_snapshot.json`: {diff}")
 
 
-def test_no_partly_outside_its_band(reproduction):
-    matrix = reproduction[1]
+def test_every_decided_band_verdict_holds_for_the_whole_seed_range(reproduction):
+    """Recomputed from numbers.json: each seed's value, the 5–95 % range by numpy, and the
+    verdict's band; no "reproduced" or "partly" rests on a mean alone."""
+    _, matrix, numbers = reproduction
     for c in CLAIMS:
-        for key, v in matrix.verdicts[c.id].items():
-            if v.verdict != "partly":
+        if c.rule not in ("number", "at_most", "zero") or c.rests_on:
+            continue
+        for s in SCENARIOS:
+            v = matrix.verdicts[c.id][s.key]
+            if v.verdict not in ("reproduced", "partly"):
                 continue
+            vals = np.array([claims.MEASURES[c.measure](n) for n in numbers[s.key]], float)
+            lo, hi = np.percentile(vals, [5, 95])
+            assert (v.low, v.high) == (pytest.approx(lo), pytest.approx(hi)), (c.id, s.key)
             if c.rule == "number":
-                r = v.value / c.paper
-                assert (1 / claims.PARTLY_BAND <= r <= claims.PARTLY_BAND
-                        and not 1 / claims.NUMBER_BAND <= r <= claims.NUMBER_BAND), (c.id, key, r)
-            elif c.rule == "at_most":
-                assert claims.NUMBER_BAND * c.paper < v.value <= claims.PARTLY_BAND * c.paper, (c.id, key)
-            elif c.rule == "zero":
-                assert claims.ZERO_REPRODUCED < v.value <= claims.ZERO_PARTLY, (c.id, key)
+                inner, outer = (1 / claims.NUMBER_BAND, claims.NUMBER_BAND), (1 / claims.PARTLY_BAND, claims.PARTLY_BAND)
+                lo, hi = lo / c.paper, hi / c.paper
             else:
-                pytest.fail(f"{c.id} under {key}: rule {c.rule} has no 'partly'")
+                top = (claims.ZERO_REPRODUCED, claims.ZERO_PARTLY) if c.rule == "zero" else \
+                    (claims.NUMBER_BAND * c.paper, claims.PARTLY_BAND * c.paper)
+                inner, outer = (-np.inf, top[0]), (top[0], top[1])
+            band = inner if v.verdict == "reproduced" else outer
+            assert band[0] <= lo and hi <= band[1], (c.id, s.key, lo, hi, v.verdict)
+            assert v.agree is not None and 1 <= v.agree <= v.seeds
 
 
-def test_no_ordering_verdict_inside_the_seed_spread(reproduction):
-    """Every decided ordering has each difference beyond 2σ over the seeds and the minimum effect."""
+def test_every_decided_ordering_clears_zero_and_its_floor(reproduction):
+    """Recomputed from numbers.json: a decided ordering's paired differences have a 5–95 %
+    range that excludes zero and a median beyond the measure's absolute floor."""
     _, matrix, numbers = reproduction
     for c in CLAIMS:
         if c.rule != "order" or c.rests_on:
             continue
+        floor = claims.FLOORS[c.unit][0]
         for s in SCENARIOS:
             v = matrix.verdicts[c.id][s.key]
-            if v.verdict not in ("reproduced", "not reproduced") or v.measured.endswith(("diverged", "lost")):
+            if v.verdict not in ("reproduced", "not reproduced") or v.agree is None:
                 continue
             pairs = list(zip(*[claims.MEASURES[c.measure](n) for n in numbers[s.key]]))
+            decided = 0
             for seeds in pairs:
                 a = np.array([p[0] for p in seeds], float)
                 b = np.array([p[1] for p in seeds], float)
                 if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+                    decided += 1  # a time that never comes: finite against infinite
                     continue
-                d = b - a
-                sd = d.std(ddof=1) if d.size > 1 else 0.0
-                need = max(claims.SIGMA_FACTOR * sd, claims.MIN_EFFECT * 0.5 * (np.abs(a).mean() + np.abs(b).mean()))
-                if v.verdict == "reproduced":
-                    assert d.mean() > need, (c.id, s.key)
-                # "not reproduced" needs only one reversed inequality; the others may be unclear
+                d = b - a if v.verdict == "reproduced" else a - b
+                lo = np.percentile(d, 5)
+                if lo > 0 and np.median(d) > floor:
+                    decided += 1
+            # "reproduced" needs every inequality; "not reproduced" one reversed
+            assert decided == len(pairs) if v.verdict == "reproduced" else decided >= 1, (c.id, s.key)
 
 
 def test_every_claim_is_judged_under_every_scenario_once(reproduction):
@@ -226,6 +238,45 @@ def test_number_rule_bands():
     assert claims.judge_zero(0.5) == "reproduced" and claims.judge_zero(28.0) == "not reproduced"
 
 
+def test_a_mean_inside_the_band_with_the_seeds_straddling_it_is_inconclusive():
+    """The seeds of C1-ISTSMC-overshoot on + sensing before this rule: a mean of 0.75 % inside
+    the 1 % band, two seeds above it."""
+    seeds = [0.0, 0.0, 2.47, 1.29, 0.0]
+    assert np.mean(seeds) < claims.ZERO_REPRODUCED
+    assert claims.judge_zero(seeds) == "inconclusive"
+    # C4-reversal on + sensing: 27, 66, 34, 62 and 13 % against the paper's 40 %
+    rev = [27.0, 66.0, 34.0, 62.0, 13.0]
+    assert 1 / claims.NUMBER_BAND <= np.mean(rev) / 40.0 <= claims.NUMBER_BAND
+    assert judge_number(rev, 40.0) == "partly"       # all within ×3, not all within ×1.5
+    assert judge_number([5.0, 40.0, 45.0], 40.0) == "inconclusive"  # straddles the ×3 edge
+    assert judge_number([40.0] * 20 + [500.0], 40.0) == "reproduced"  # one seed of 21 beyond 95 %
+    assert claims.judge_at_most([0.05, 0.12, 0.2], 0.1) == "inconclusive"
+    assert claims.judge_at_most([0.2, 0.25], 0.1) == "partly"
+
+
+def test_a_difference_below_one_encoder_count_is_inconclusive_even_with_one_seed():
+    """C3-error as designed was decided by 3×10⁻⁴°, 1/300 of a count."""
+    assert judge_order([[(0.00142, 0.00176)]], floor=claims.ANGLE_FLOOR) == "inconclusive"
+    assert judge_order([[(0.00142, 0.00176)]], floor=0.0) == "reproduced"
+    assert claims.FLOORS["°"][0] == pytest.approx(360 / 4096)
+
+
+def test_equal_values_are_inconclusive():
+    """12.8, 12.8, 12.8° cannot order anything."""
+    assert judge_order([[(12.8, 12.8), (12.8, 12.8)]]) == "inconclusive"
+    assert judge_order([[(12.8, 12.81), (12.81, 12.83)]]) == "inconclusive"  # below the minimum effect
+
+
+def test_an_ordering_whose_seed_range_crosses_zero_is_inconclusive():
+    seeds = [[(10.0, 10.0 + d)] for d in (3.0, -2.0, 4.0, -1.0, 1.0)]
+    assert judge_order(seeds) == "inconclusive"
+    tight = [[(10.0, 10.0 + d)] for d in (1.0, 1.01, 0.99, 1.02, 0.98)]
+    assert judge_order(tight) == "reproduced"
+    assert judge_order([[(11.0, 10.0)]]) == "not reproduced"
+    assert judge_order([[(1.0, math.inf)]]) == "reproduced"   # a time that never comes
+    assert judge_order([[(math.inf, 1.0)]]) == "not reproduced"
+
+
 def test_a_plateau_cannot_place_the_largest_error():
     """Which sample of a plateau is largest is a matter of rounding: the event must hold for
     every sample within PEAK_BAND of the largest, else the run cannot decide it."""
@@ -267,29 +318,74 @@ def test_an_ordering_inside_the_seed_spread_is_inconclusive():
     assert judge_order([[(math.inf, 1.0)]]) == "not reproduced"
 
 
-def _numbers(pid_ok=True, pid_t=20.0, st=0.5, ist=0.2):
-    run = lambda ok, t: {"ok": ok, "t_end": t}
-    c1 = {"PID": {**run(pid_ok, pid_t), "overshoot_pct": 11.0, "time_to_track_s": 1.0},
-          "STSMC": {**run(True, 5.0), "overshoot_pct": 0.0, "time_to_track_s": st},
-          "ISTSMC": {**run(True, 5.0), "overshoot_pct": 0.0, "time_to_track_s": ist}}
-    c2 = {"PID": {**run(pid_ok, pid_t), "stable_before_fault": pid_t > 5.9,
-                  "diverged_after_fault": pid_t > 5.9 and not pid_ok}}
-    return {"case1": c1, "case2": c2}
+def _run(ok=True, t=20.0, status=None, **kw):
+    return {"ok": ok, "status": status or ("ok" if ok else "diverged"), "t_end": t, **kw}
+
+
+def _numbers(pid_ok=True, pid_t=20.0, st=0.5, ist=0.2, st_reached=True, ist_rms=0.5, st_ok=True,
+             ist_ok=True):
+    c1 = {"PID": _run(pid_ok, pid_t, overshoot_pct=11.0, time_to_track_s=1.0, reached_band=True),
+          "STSMC": _run(overshoot_pct=0.0, time_to_track_s=st, reached_band=st_reached),
+          "ISTSMC": _run(overshoot_pct=0.0, time_to_track_s=ist, reached_band=True)}
+    c2 = {"PID": _run(pid_ok, pid_t, stable_before_fault=pid_t > 5.9,
+                      diverged_after_fault=pid_t > 5.9 and not pid_ok)}
+    c4run = lambda ok, rms, status=None: _run(ok, 20.0 if ok else 3.0, status, rmse_deg=[rms, rms],
+                                              tracks=rms < 1.5, time_to_track_s=1.0,
+                                              steady_error_deg=[rms, rms])
+    c4 = {"PID": c4run(pid_ok, 0.9), "STSMC": c4run(st_ok, 1.0, None if st_ok else "lost"),
+          "ISTSMC": c4run(ist_ok, ist_rms, None if ist_ok else "lost")}
+    return {"case1": c1, "case2": c2, "case4": c4}
 
 
 def test_common_rules_are_applied_once():
     by = {c.id: c for c in CLAIMS}
     assert judge(by["C1-faster"], [_numbers()]).verdict == "reproduced"       # 60 % against 57 %
-    assert judge(by["C1-PID-overshoot"], [_numbers(pid_ok=False, pid_t=0.3)]).verdict == "not reproduced"
     # the PID diverged before the fault: the claim that the fault destabilizes it is not testable
     v = judge(by["C2-PID"], [_numbers(pid_ok=False, pid_t=1.7)])
     assert v.verdict == "not testable" and "premise" in v.reason
-    assert judge(by["C2-PID"], [_numbers(pid_ok=False, pid_t=6.3)]).verdict == "reproduced"
     assert judge(by["C2-PID"], [_numbers(pid_ok=True)]).verdict == "not reproduced"
-    comparator = ClaimSpec("X", "1", "t", "q", "w", "number", 57.0, "%", "c1_speedup",
-                           subjects=("ISTSMC",), comparators=("PID",))
-    assert judge(comparator, [_numbers(pid_ok=False, pid_t=0.3)]).verdict == "not testable"
     assert judge(by["A-faster"], [_numbers()]).verdict == "see row"
+
+
+def test_a_pid_unstable_under_the_reading_makes_every_pid_row_not_testable():
+    unstable = [_numbers(pid_ok=False, pid_t=0.3)]
+    rows = [c for c in CLAIMS if "PID" in c.subjects + c.comparators or c.case == "2" and "PID" in c.id]
+    assert {c.id for c in rows} == {"C1-PID-overshoot", "C2-PID", "C4-faster-than-PID", "C4-steady-vs-PID"}
+    for c in rows:
+        v = judge(c, unstable)
+        assert v.verdict == "not testable" and "the PID is stable" in v.reason, c.id
+
+
+def test_a_run_that_never_reaches_its_target_fails_no_overshoot():
+    """C1-STSMC on + distributed mass before this rule: q2 peaked at 18.1° of a 20° step, so it
+    never overshot — and never tracked."""
+    st = next(c for c in CLAIMS if c.id == "C1-STSMC-overshoot")
+    v = judge(st, [_numbers(st_reached=False)])
+    assert v.verdict == "not reproduced" and "reached the tracking band" in v.reason
+    assert judge(st, [_numbers()]).verdict == "reproduced"
+
+
+def test_both_sides_lost_is_not_testable_and_a_side_that_does_not_track_too():
+    smaller = next(c for c in CLAIMS if c.id == "C4-smaller-error")
+    both = judge(smaller, [_numbers(st_ok=False, ist_ok=False)])
+    assert both.verdict == "not testable" and "STSMC (comparator) lost" in both.reason
+    assert judge(smaller, [_numbers(ist_ok=False)]).verdict == "not reproduced"
+    off = judge(smaller, [_numbers(ist_rms=30.0)])
+    assert off.verdict == "not testable" and "does not track" in off.reason
+    assert judge(smaller, [_numbers(ist_rms=0.5)]).verdict == "reproduced"
+
+
+def test_case4_torque_is_measured_net_of_gravity(reproduction):
+    """peak_torque_net_Nm recomputed sample by sample with the public gravity_vector."""
+    out, _, numbers = reproduction
+    a = scenario("designed").assumptions
+    for name, r in report.load_runs(out, "designed", "case4").items():
+        if not r.ok:
+            continue
+        G = np.array([fx.gravity_vector(q, a.model()) for q in r.q])
+        net = np.abs(r.tau - G).max(axis=0)
+        assert numbers["designed"][0]["case4"][name]["peak_torque_net_Nm"] == pytest.approx(net, rel=1e-12)
+        assert net[0] < 0.5 * np.abs(r.tau[:, 0]).max()  # joint 1's peak torque is mostly gravity
 
 
 def test_holds_up_to():
