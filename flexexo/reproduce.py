@@ -79,7 +79,7 @@ CASES = ("case1", "case2", "case3", "case4", "sampling")
 
 
 def _sim(a: Assumptions, ctrl, ref, T, seed, **kw):
-    return simulate(a.plant(), ctrl, ref, T, **a.sim_kwargs(seed), **kw)
+    return simulate(a.plant(), ctrl, ref, T, x0=a.start(ref, seed), **a.sim_kwargs(seed), **kw)
 
 
 def _case2_disturbance(a: Assumptions, ctrl, ref, seed):

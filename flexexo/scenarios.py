@@ -35,12 +35,12 @@ from flexexo.paper import TABLE1, TABLE2, surface_gains
 from flexexo.params import Params
 from flexexo.references import Constant, Reference, Sine, Step
 from flexexo.sample_graph import INTEGRATORS
-from flexexo.simulation import Friction, Sensor
+from flexexo.simulation import Friction, Sensor, rest_state
 
 __all__ = ["Assumptions", "Scenario", "LADDER", "READINGS", "SENSITIVITY", "FIRST_BASELINE",
            "SCENARIOS", "AS_DESIGNED", "scenario", "sine_reference", "step_reference",
            "JOINT_COUNTS", "MOTOR_COUNTS", "TORQUE_LIMIT", "PLATFORM_FRICTION",
-           "PARAMETRIC_ERROR", "RATE_CANDIDATES", "SENSING_RATE", "N_SEEDS"]
+           "PARAMETRIC_ERROR", "RATE_CANDIDATES", "SENSING_RATE", "N_SEEDS", "START_TOLERANCE"]
 
 #: Joint-side encoder: 1024 lines in quadrature, 4096 counts per joint revolution.
 JOINT_COUNTS = 4096.0
@@ -64,8 +64,16 @@ PLATFORM_FRICTION = Friction(Fc=0.05, Fs=0.08, vs=0.1, Fv=0.005)
 #: of a torsion spring's rate), the directions that make the arm sag more
 #: than the controller expects.
 PARAMETRIC_ERROR = (("m1", 1.1), ("m2", 1.1), ("K1", 0.9), ("K2", 0.9))
-#: Seeds per scenario whose sensors are random (see ``Sensor.random``).
-N_SEEDS = 5
+#: Seeds per stochastic scenario (random sensors or a random start, see
+#: :attr:`Assumptions.seeds`): at least 20, so that the rules' 5–95 % range rests on more
+#: than its two extreme seeds.
+N_SEEDS = 20
+#: How far from the reference's start each joint of a stochastic scenario starts [rad]:
+#: uniform in ±1°, drawn from the seed. The arm is set at its start pose (0° in Case 4,
+#: "the initial angle of the two joints before the start of the experiment was 0 degrees")
+#: by hand or by a motion that settles within about a degree, as repeated runs on a
+#: platform would; with the encoders' random zero, a seed varies both.
+START_TOLERANCE = math.radians(1.0)
 
 _ENCODERS = (JOINT_COUNTS, JOINT_COUNTS, MOTOR_COUNTS, MOTOR_COUNTS)
 
@@ -133,6 +141,10 @@ class Assumptions:
         How both sliding-mode controllers sample their law (see
         :mod:`flexexo.discretization`); ``"euler"``, the paper's explicit
         Euler, on every rung.
+    start_tolerance : float
+        Each joint starts at rest at the reference's start plus a uniform
+        draw in ±``start_tolerance`` [rad] from the seed (0: exactly at the
+        start, one seed unless the sensors are random).
     integrator : {"rk4", "rk8"} or None
         The plant's integration between samples: None (every scenario) for
         the default of the case, :data:`flexexo.sample_graph.DEFAULT_INTEGRATOR`;
@@ -159,8 +171,13 @@ class Assumptions:
     Ts: float = TABLE1["Ts"]
     discretization: str = "euler"
     integrator: str | None = None
+    start_tolerance: float = 0.0
 
     def __post_init__(self):
+        if (isinstance(self.start_tolerance, bool) or not isinstance(self.start_tolerance, (int, float))
+                or not 0.0 <= self.start_tolerance < math.pi / 2):
+            raise ValueError(f"start_tolerance: expected an angle in [0, π/2) [rad], got "
+                             f"{self.start_tolerance!r}")
         if self.integrator is not None and self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator: expected None or one of {list(INTEGRATORS)}, "
                              f"got {self.integrator!r}")
@@ -244,8 +261,31 @@ class Assumptions:
 
     @property
     def seeds(self) -> tuple:
-        """Seeds to run: :data:`N_SEEDS` if the sensors are random, else one."""
-        return tuple(range(N_SEEDS)) if self.sensor.random else (0,)
+        """Seeds to run: :data:`N_SEEDS` if the sensors or the start are random, else one."""
+        return tuple(range(N_SEEDS)) if self.sensor.random or self.start_tolerance > 0 else (0,)
+
+    def start(self, reference: Reference, seed: int = 0):
+        """The initial state of a run of this seed, or None for the simulator's default.
+
+        Parameters
+        ----------
+        reference : Reference
+            The run's reference; the arm starts at rest near ``q_r(0⁻)``.
+        seed : int
+
+        Returns
+        -------
+        numpy.ndarray, shape (8,), or None
+            None if ``start_tolerance`` is 0 (at rest exactly at ``q_r(0⁻)``);
+            else :func:`flexexo.simulation.rest_state` of the plant at
+            ``q_r(0⁻) + δ``, δ uniform in ±``start_tolerance`` per joint from
+            a generator seeded with ``(seed, 2)`` (the sensor uses ``seed``
+            and ``(seed, 1)``).
+        """
+        if self.start_tolerance == 0:
+            return None
+        delta = np.random.default_rng([seed, 2]).uniform(-1.0, 1.0, 2) * self.start_tolerance
+        return rest_state(reference.before(0.0)[0:2] + delta, self.plant())
 
     def sim_kwargs(self, seed: int = 0) -> dict:
         """Keywords of :func:`flexexo.simulation.simulate` for one seed.
@@ -341,7 +381,7 @@ AS_DESIGNED = Assumptions()
 _SENSING = AS_DESIGNED.replace(
     sensor=Sensor(counts_per_rev=_ENCODERS, velocity=RATE_CANDIDATES[SENSING_RATE],
                   zero_offset=True),
-    tau_max=TORQUE_LIMIT)
+    tau_max=TORQUE_LIMIT, start_tolerance=START_TOLERANCE)
 _FRICTION = _SENSING.replace(friction=PLATFORM_FRICTION)
 _DISTRIBUTED = _FRICTION.replace(plant_links="rigid_body")
 _PARAMETRIC = _DISTRIBUTED.replace(plant_factors=PARAMETRIC_ERROR)
@@ -362,10 +402,11 @@ LADDER = (
     Scenario("sensing", "+ sensing", "rung", _SENSING,
              f"the platform's quadrature encoders ({JOINT_COUNTS:.0f} counts per joint revolution, "
              f"{MOTOR_COUNTS:.0f} per motor-side revolution), each zeroed at a random fraction "
-             f"of a count; rates by {SENSING_RATE}; drive limit {TORQUE_LIMIT:g} N·m",
+             f"of a count; rates by {SENSING_RATE}; drive limit {TORQUE_LIMIT:g} N·m; each run "
+             f"starts within ±{math.degrees(START_TOLERANCE):g}° of its start pose",
              "Section 4: 'Each motor has a quadrature encoder on the bottom and joint side'; "
-             "no tachometer is named, so rates must be estimated; the random zero makes "
-             "seeds differ as runs on a real platform would", "designed"),
+             "no tachometer is named, so rates must be estimated; the random zero and start "
+             "make seeds differ as runs on a real platform would", "designed"),
     Scenario("friction", "+ friction", "rung", _FRICTION,
              "Coulomb, Stribeck and viscous motor friction unknown to the controllers",
              "the abstract names nonlinear friction as the problem the controller addresses",

@@ -11,6 +11,7 @@ import pytest
 import flexexo as fx
 from flexexo import claims, reproduce, report
 from flexexo.claims import CLAIMS, judge, judge_number, judge_order
+from flexexo import scenarios as scenarios_module
 from flexexo.scenarios import LADDER, SCENARIOS, scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -36,23 +37,38 @@ def reproduction(tmp_path_factory):
 def test_case1_runs_start_at_rest_at_the_foot_of_the_step(reproduction):
     out = reproduction[0]
     for key in ("designed", "sensing", "parametric", "first-baseline"):
+        a = scenario(key).assumptions
         for name, r in report.load_runs(out, key, "case1").items():
-            assert r.q[0, 1] == 0.0 and r.dq[0, 1] == 0.0, (key, name)
-            a = scenario(key).assumptions
+            assert abs(r.q[0, 1]) <= a.start_tolerance and r.dq[0, 1] == 0.0, (key, name)
             assert r.q_ref[0, 1] == pytest.approx(math.radians(a.step_deg)), (key, name)
-            assert abs(r.error[0, 1]) == pytest.approx(math.radians(a.step_deg)), (key, name)
+            assert abs(r.error[0, 1]) == pytest.approx(math.radians(a.step_deg) - r.q[0, 1]), (key, name)
 
 
-def test_every_saved_run_starts_at_rest_before_its_reference(reproduction):
-    """Audit of every case's initial state: at rest at q_r(0⁻), springs holding gravity."""
+def test_every_saved_run_starts_at_rest_near_its_reference(reproduction):
+    """Audit of every case's initial state: at rest within the scenario's start tolerance of
+    q_r(0⁻), springs holding gravity; exactly at q_r(0⁻) where the tolerance is 0."""
     out = reproduction[0]
     for folder in sorted(p for p in (out / "data").iterdir() if p.is_dir()):
+        tol = scenario(folder.name).assumptions.start_tolerance
         for f in folder.glob("*.npz"):
             r = fx.load_result(f)
             ref = r.meta["reference"]
             sig = [getattr(fx, ref[j].pop("type"))(**ref[j]) for j in ("joint1", "joint2")]
-            x0 = fx.rest_state(fx.Reference(*sig).before(0.0)[0:2], fx.Params(**r.meta["plant"]))
+            start = fx.Reference(*sig).before(0.0)[0:2]
+            assert np.all(np.abs(r.x[0, 0:2] - start) <= tol), str(f)
+            x0 = fx.rest_state(r.x[0, 0:2], fx.Params(**r.meta["plant"]))
             np.testing.assert_array_equal(r.x[0], x0, err_msg=str(f))
+            if tol == 0:
+                np.testing.assert_array_equal(r.x[0, 0:2], start, err_msg=str(f))
+
+
+def test_seeds_differ_in_their_start_and_their_encoders_zero():
+    a = scenario("sensing").assumptions
+    assert len(a.seeds) >= 20 and a.start_tolerance > 0
+    ref = scenarios_module.sine_reference()
+    starts = np.array([a.start(ref, s)[0:2] for s in a.seeds])
+    assert np.all(np.abs(starts) <= a.start_tolerance) and len(np.unique(starts[:, 0])) == len(a.seeds)
+    assert scenario("designed").assumptions.start(ref, 3) is None
 
 
 # --------------------------------------------------------------------------- recomputation
