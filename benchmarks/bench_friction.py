@@ -1,9 +1,9 @@
 """Accuracy and cost of the integration between samples when the motors have friction.
 
-Every run is the book's friction rung (``flexexo.scenarios``, key
-``"friction"``: the platform's encoders with filtered-difference rates and
-zero offsets, the 30 N·m drive limit and ``PLATFORM_FRICTION`` on both motors,
-seed 0), with Table 2's ISTSMC and STSMC, on Case 4's sines
+Every run is the friction rung as it was when the integration was revised
+(``flexexo.scenarios.FRICTION_AS_REVISED``: Table 1's springs read per radian,
+the platform's encoders with filtered-difference rates and zero offsets, the
+30 N·m drive limit and ``PLATFORM_FRICTION`` on both motors, seed 0), with Table 2's ISTSMC and STSMC, on Case 4's sines
 ``q_r = (−0.26, 0.35)·sin(0.5 t)`` rad and on Case 1's step, for 20 s at
 Ts = 0.01 s. Between samples the torque is held and the plant is integrated by
 
@@ -123,7 +123,7 @@ def contenders(quick: bool) -> list:
 
 def runs(quick: bool) -> dict:
     """``{name: (controller factory, reference)}`` of the friction rung."""
-    a = scenarios.scenario("friction").assumptions
+    a = scenarios.FRICTION_AS_REVISED
     sines, step = fx.Reference(fx.Sine(-0.26, 0.5), fx.Sine(0.35, 0.5)), scenarios.step_reference(a)
     out = {"ISTSMC, Case 4 sines": (a.istsmc, sines), "STSMC, Case 4 sines": (a.stsmc, sines),
            "ISTSMC, Case 1 step": (a.istsmc, step), "STSMC, Case 1 step": (a.stsmc, step)}
@@ -133,14 +133,14 @@ def runs(quick: bool) -> dict:
 
 
 def _simulate(make, ref, T, integrator, steps, **kw):
-    a = scenarios.scenario("friction").assumptions
+    a = scenarios.FRICTION_AS_REVISED
     return fx.simulate(a.plant(), make(), ref, T, substeps=steps,
                        **{**a.sim_kwargs(0), "integrator": integrator, **kw})
 
 
 def _one_sample_errors(res, integrator, steps):
     """Largest one-sample error along ``res`` (full state): each sample restarted from ``res``."""
-    a = scenarios.scenario("friction").assumptions
+    a = scenarios.FRICTION_AS_REVISED
     X, TAU = res.x, res.tau_applied
     n = len(X) - 1
     step = zoh_step(TS, steps, friction=True, integrator=integrator)
@@ -154,7 +154,7 @@ _FIRST_CALL = """
 import sys, time
 import flexexo as fx
 from flexexo import scenarios
-a = scenarios.scenario("friction").assumptions
+a = scenarios.FRICTION_AS_REVISED
 t0 = time.perf_counter()
 fx.simulate(a.plant(), a.istsmc(), scenarios.sine_reference(), 0.1,
             substeps=int(sys.argv[2]), **{**a.sim_kwargs(0), "integrator": sys.argv[1]})
@@ -194,7 +194,7 @@ def measure(quick: bool) -> dict:
     """
     T = T_SHORT if quick else 20.0
     k5 = int(round(T_SHORT / TS))
-    a = scenarios.scenario("friction").assumptions
+    a = scenarios.FRICTION_AS_REVISED
     plant = a.plant()
     cons = contenders(quick)
     m = {"T": T, "contenders": cons, "reference": {}, "errors": {},
@@ -218,7 +218,7 @@ def measure(quick: bool) -> dict:
         m["errors"][name] = errs
     # Cost: ISTSMC on the sines, 20 s, compiled and warm, interleaved with the smooth run.
     make, ref = runs(False)["ISTSMC, Case 4 sines"]
-    smooth = scenarios.scenario("sensing").assumptions
+    smooth = scenarios.SENSING_AS_REVISED
     if smooth.replace(friction=a.friction) != a:
         raise RuntimeError("the friction rung is no longer the sensing rung with friction")
 

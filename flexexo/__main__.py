@@ -187,7 +187,7 @@ def _add_gain_options(parser) -> None:
                         help=f"reaching gain k1, with stsmc or istsmc (default {d['k1']:g})")
     parser.add_argument("--k2", type=float, default=None,
                         help=f"reaching gain k2, with stsmc or istsmc (default {d['k2']:g})")
-    parser.add_argument("--surface", choices=["triple_pole", "literal"], default=None,
+    parser.add_argument("--surface", choices=["triple_pole", "literal", "fast_triple_pole"], default=None,
                         help=f"reading of Table 2's c1, c2, c3, with stsmc or istsmc (default "
                              f"{d['surface']}; literal is unstable)")
 

@@ -210,7 +210,7 @@ class Controller:
 
 def _surface_gains(surface):
     # Checked here so that the message names this argument, not surface_gains' own.
-    return surface_gains(v.choice(surface, "surface", {"triple_pole", "literal"}))
+    return surface_gains(v.choice(surface, "surface", {"triple_pole", "literal", "fast_triple_pole"}))
 
 
 class PID(Controller):
@@ -601,7 +601,7 @@ class STSMC(SuperTwisting):
             The controller's nominal model.
         Ts : float
             Sample time [s].
-        surface : {"triple_pole", "literal"}
+        surface : {"triple_pole", "literal", "fast_triple_pole"}
             Reading of Table 2's surface gains, see
             :func:`flexexo.paper.surface_gains`. The default keeps c1 = 50 and
             places the three poles of the sliding dynamics at −50^(1/3); the
@@ -678,7 +678,7 @@ class ISTSMC(SuperTwisting):
             Sample time [s].
         lam : float, optional
             λ in [−1/2, 0); Table 2's −0.3 by default.
-        surface : {"triple_pole", "literal"}
+        surface : {"triple_pole", "literal", "fast_triple_pole"}
             As in :meth:`STSMC.paper`: the default is the reproduction's
             Hurwitz reading of c1, c2, c3; ``"literal"`` is unstable.
         **kwargs

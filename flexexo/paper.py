@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from flexexo.params import TABLE1
 
-__all__ = ["TABLE1", "TABLE2", "ERRATA", "surface_gains"]
+__all__ = ["TABLE1", "TABLE2", "ERRATA", "surface_gains", "FAST_SURFACE_TIME"]
 
 #: Table 2 of the paper, as printed (units not stated there).
 TABLE2 = {
@@ -166,7 +166,7 @@ def surface_gains(reading: str = "triple_pole") -> tuple:
 
     Parameters
     ----------
-    reading : {"literal", "triple_pole"}
+    reading : {"literal", "triple_pole", "fast_triple_pole"}
         ``"literal"``: c1 = 50, c2 = 1, c3 = 1 as printed. On s = 0 the error
         obeys ``e⁽³⁾ + c3 ë + c2 ė + c1 e = 0``, and ``p³ + p² + p + 50`` has
         roots with positive real part: the surface is unstable.
@@ -175,10 +175,21 @@ def surface_gains(reading: str = "triple_pole") -> tuple:
         is ``(p + a)³`` with ``a³ = c1``. Among real-rooted Hurwitz cubics with
         the same constant term c1 (the product of the root magnitudes), equal
         roots make the slowest root as fast as possible.
+        ``"fast_triple_pole"``: a triple pole ``(p + a)³`` placed so that the
+        surface alone, from an error at rest, stays within 5 % of it after the
+        paper's 0.3 s (Case 1's ISTSMC): ``a = x/0.3`` with
+        ``(1 + x + x²/2)e⁻ˣ = 0.05`` (x ≈ 6.30, a ≈ 21.0 rad/s). Not a reading
+        of Table 2 but an attribution: whether the tracking time is set by the
+        surface or by the reaching law.
 
     Returns
     -------
     tuple of float
+
+    Examples
+    --------
+    >>> [round(c, 1) for c in surface_gains("fast_triple_pole")]
+    [9242.5, 1321.2, 63.0]
     """
     if reading == "literal":
         g = TABLE2["istsmc"]
@@ -186,4 +197,28 @@ def surface_gains(reading: str = "triple_pole") -> tuple:
     if reading == "triple_pole":
         a = TABLE2["istsmc"]["c1"] ** (1.0 / 3.0)
         return (a**3, 3 * a**2, 3 * a)
-    raise ValueError(f"reading: expected 'literal' or 'triple_pole', got {reading!r}")
+    if reading == "fast_triple_pole":
+        a = _FAST_X / FAST_SURFACE_TIME
+        return (a**3, 3 * a**2, 3 * a)
+    raise ValueError(f"reading: expected 'literal', 'triple_pole' or 'fast_triple_pole', got {reading!r}")
+
+
+#: Case 1's ISTSMC tracking time, Section 4 ("can track the upper signal after 0.3 s") [s].
+FAST_SURFACE_TIME = 0.3
+
+
+def _five_percent_time() -> float:
+    """x with (1 + x + x²/2)·e⁻ˣ = 0.05: a triple pole's error falls to 5 % at t = x/a."""
+    import math
+
+    lo, hi = 1.0, 20.0
+    for _ in range(200):  # bisection: the left side decreases in x
+        mid = 0.5 * (lo + hi)
+        if (1 + mid + mid * mid / 2) * math.exp(-mid) > 0.05:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+_FAST_X = _five_percent_time()

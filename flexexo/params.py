@@ -7,6 +7,7 @@ assumption; each is written down in :meth:`Params.paper` with its reason.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,7 +111,8 @@ class Params:
                                  f"link), got {getattr(self, lc)!r}")
 
     @classmethod
-    def paper(cls, links: str = "point_mass", plane: str = "vertical") -> "Params":
+    def paper(cls, links: str = "point_mass", plane: str = "vertical",
+              spring: str = "per_radian") -> "Params":
         """Table 1 of the paper, completed by stated assumptions.
 
         Parameters
@@ -127,13 +129,20 @@ class Params:
             The paper prints G(q) with ``g cos q1``, so the arm moves in a
             vertical plane with angles from the horizontal: ``g = 9.81``.
             ``"horizontal"`` sets ``g = 0``.
+        spring : {"per_radian", "per_degree"}
+            Table 1 prints the spring rate as "2 N.m", a unit with no angle.
+            ``"per_radian"`` reads it as 2 N·m/rad; ``"per_degree"`` as
+            2 N·m per degree, 2·180/π ≈ 114.6 N·m/rad, the reading of the
+            missing angle unit that the reproduction also takes for Table 2's
+            PID gains (:meth:`flexexo.controllers.PID.paper`).
 
         Notes
         -----
         Assumptions, each with its reason:
 
         * Spring rate: Table 1 prints "2 N.m" once. A stiffness has units of
-          N·m/rad; both joints are given the same spring, 2 N·m/rad.
+          N·m per angle; both joints are given the same spring, 2 N·m/rad by
+          default (``spring``).
         * Motor damping: not given. ``B = 0.01`` N·m·s/rad per motor, a
           mechanical time constant J/B of about 1 s, typical of a small geared
           DC motor; the controllers know it, so its value barely matters.
@@ -142,9 +151,9 @@ class Params:
           gear gives ~1.3e-2 kg·m²), so no gear ratio appears in the model.
 
         With gravity on, the static spring deflection that holds the arm
-        horizontal is ``G1(0)/K1``, several radians at joint 1: the springs
-        are very soft for these masses. The assumptions chapter computes it
-        and discusses what follows.
+        horizontal is ``G1(0)/K1``: several radians at joint 1 with 2 N·m/rad,
+        about 0.11 rad with 2 N·m per degree. The assumptions chapter computes
+        it and discusses what follows.
 
         Returns
         -------
@@ -154,16 +163,21 @@ class Params:
         Raises
         ------
         ValueError
-            If ``links`` or ``plane`` is not one of the values above.
+            If ``links``, ``plane`` or ``spring`` is not one of the values
+            above.
 
         Examples
         --------
         >>> p = Params.paper(links="rigid_body")
         >>> round(p.I1, 6), round(p.I2, 6)     # inertias about the centres of mass [kg·m²]
         (0.054875, 0.001452)
+        >>> round(Params.paper(spring="per_degree").K1, 2)   # [N·m/rad]
+        114.59
         """
         v.choice(links, "links", {"point_mass", "rigid_body"})
         v.choice(plane, "plane", {"vertical", "horizontal"})
+        v.choice(spring, "spring", {"per_radian", "per_degree"})
+        rate = TABLE1["spring_rate"] * (180.0 / math.pi if spring == "per_degree" else 1.0)
         t = TABLE1
         if links == "point_mass":
             lc1, lc2, I1, I2 = t["l1"], t["l2"], 0.0, 0.0
@@ -176,7 +190,7 @@ class Params:
             lc1=lc1, lc2=lc2, I1=I1, I2=I2,
             g=STANDARD_GRAVITY if plane == "vertical" else 0.0,
             J1=t["J1"], J2=t["J2"], B1=MOTOR_DAMPING, B2=MOTOR_DAMPING,
-            K1=t["spring_rate"], K2=t["spring_rate"],
+            K1=rate, K2=rate,
         )
 
     def replace(self, **changes) -> "Params":

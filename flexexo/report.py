@@ -236,7 +236,7 @@ def rules_table() -> str:
 
 
 def plausibility_table(numbers: dict, keys) -> str:
-    """Markdown: the plausibility check of each scenario (seed 0).
+    """Markdown: the plausibility check of each scenario, its measures (seed 0) and its result.
 
     Parameters
     ----------
@@ -248,31 +248,106 @@ def plausibility_table(numbers: dict, keys) -> str:
     Returns
     -------
     str
-        Per scenario, the largest spring wind-up [rad], commanded torque
-        [N·m] and motor speed [rad/s], each with the run that reached it,
-        the drive limit, and whether ISTSMC tracks Case 4 (see
-        :func:`flexexo.reproduce.plausibility`).
+        Per scenario, seed 0's largest spring wind-up [rad], commanded torque
+        [N·m] and motor speed [rad/s], each with the run that reached it, and
+        whether ISTSMC tracks Case 4 (see :func:`flexexo.reproduce.plausibility`);
+        then the result over every seed: "passes", or what fails
+        (:func:`flexexo.reproduce.plausible`).
     """
-    from flexexo.reproduce import SPEED_LIMIT, TRACKS_FRACTION, WINDUP_LIMIT
+    from flexexo.reproduce import SPEED_LIMIT, TRACKS_FRACTION, WINDUP_LIMIT, plausible
+    from flexexo.scenarios import TORQUE_LIMIT
 
-    head = (f"| scenario | largest spring wind-up [rad] (credible ≤ {WINDUP_LIMIT:.3g}) | "
-            f"largest commanded torque [N·m] | drive limit [N·m] | largest motor speed [rad/s] "
-            f"(drive ≤ {SPEED_LIMIT:.3g}) | ISTSMC tracks Case 4 (RMS < {TRACKS_FRACTION:.0%} "
-            "of amplitude) |\n|---|---|---|---|---|---|\n")
+    head = (f"| scenario | largest spring wind-up [rad] (≤ {WINDUP_LIMIT:.3g}) | "
+            f"largest commanded torque [N·m] (≤ {TORQUE_LIMIT:g}) | largest motor speed [rad/s] "
+            f"(≤ {SPEED_LIMIT:.3g}) | ISTSMC tracks Case 4 (RMS < {TRACKS_FRACTION:.0%} "
+            "of amplitude) | over every seed |\n|---|---|---|---|---|---|\n")
     rows = []
     for k in keys:
         p = numbers[k][0]["plausibility"]
-        cell = lambda val, run: "no run completed" if not run else f"{fmt(val)} ({md_cell(run)})"
-        limit = p["torque_limit_Nm"]
+        cell = lambda val, run: "no run finished" if not run else f"{fmt(val)} ({md_cell(run)})"  # noqa: E731
+        ok, fails = plausible(numbers[k])
         rows.append(f"| {md_cell(scenario(k).label)} | {cell(p['max_windup_rad'], p['windup_run'])} | "
                     f"{cell(p['max_torque_Nm'], p['torque_run'])} | "
-                    f"{fmt(limit) if math.isfinite(limit) else 'none'} | "
-                    f"{cell(p['max_motor_speed_rad_s'], p['speed_run'])} | {fmt(p['istsmc_tracks_case4'])} |")
+                    f"{cell(p['max_motor_speed_rad_s'], p['speed_run'])} | {fmt(p['istsmc_tracks_case4'])} | "
+                    f"{'passes' if ok else 'fails: ' + md_cell('; '.join(fails))} |")
     return head + "\n".join(rows)
 
 
+def candidates_table() -> str:
+    """Markdown: the candidates for the ladder's base, what each contradicts, and its springs.
+
+    Returns
+    -------
+    str
+        One row per entry of :data:`flexexo.scenarios.BASE_CANDIDATES`, in
+        order: the reading, what of the paper's text it contradicts, its
+        spring rate [N·m/rad] and the wind-up that holds the arm horizontal
+        at rest, ``K⁻¹G(0)`` [rad].
+    """
+    from flexexo.model import gravity_vector
+    from flexexo.scenarios import BASE_CANDIDATES
+
+    rows = []
+    for name, a, contradicts in BASE_CANDIDATES:
+        p = a.plant()
+        w = gravity_vector([0.0, 0.0], p) / [p.K1, p.K2]
+        rows.append(f"| {name} | {md_cell(contradicts)} | {fmt(p.K1, 4)} | {fmt(w[0])}, {fmt(w[1])} |")
+    return ("| candidate | contradicts | spring rate [N·m/rad] | wind-up at rest, q = 0 [rad] |\n"
+            "|---|---|---|---|\n" + "\n".join(rows))
+
+
+def criteria_table() -> str:
+    """Markdown: the plausibility criteria, with their limits and reasons.
+
+    Returns
+    -------
+    str
+        One row per entry of :data:`flexexo.reproduce.PLAUSIBILITY_CRITERIA`.
+    """
+    from flexexo import reproduce
+    from flexexo.scenarios import TORQUE_LIMIT
+
+    limits = {"windup_ok": ("spring wind-up", f"|θ − q| ≤ {fmt(reproduce.WINDUP_LIMIT)} rad",
+                            "half a turn of a torsion spring"),
+              "torque_ok": ("commanded torque", f"|τ| ≤ {fmt(TORQUE_LIMIT)} N·m",
+                            "the assumed drive's peak, about 2.4 G1(0)"),
+              "speed_ok": ("motor speed", f"|θ̇| ≤ {fmt(reproduce.SPEED_LIMIT)} rad/s",
+                           "8000 rpm no-load behind the assumed 30:1 reducer"),
+              "istsmc_tracks_case4": ("ISTSMC tracks Case 4",
+                                      f"RMS error over 2–20 s < {reproduce.TRACKS_FRACTION:.0%} of "
+                                      "each amplitude", "the kind of result the paper reports at all")}
+    rows = [f"| {limits[key][0]} | {md_cell(limits[key][1])} | {md_cell(limits[key][2])} |"
+            for key, _ in reproduce.PLAUSIBILITY_CRITERIA]
+    return ("| criterion | passes if, over the finished runs of Cases 1–4 | reason |\n|---|---|---|\n"
+            + "\n".join(rows))
+
+
+def deciders(matrix, cid: str, base: str = "designed") -> list:
+    """The one-change columns from ``base`` under which a claim's verdict differs.
+
+    Parameters
+    ----------
+    matrix : flexexo.reproduce.Matrix
+    cid : str
+        Id of a claim judged itself (not an abstract row).
+    base : str
+        Key of the base column.
+
+    Returns
+    -------
+    list of (Scenario, str, bool)
+        ``(column, its verdict, whether the column is plausible)`` for every
+        column whose ``base`` is ``base`` and whose verdict differs from the
+        base's, in the matrix's order.
+    """
+    here = matrix.verdicts[cid][base].verdict
+    return [(s, matrix.verdicts[cid][s.key].verdict, matrix.is_plausible(s.key))
+            for s in matrix.scenarios
+            if s.base == base and matrix.verdicts[cid][s.key].verdict != here]
+
+
 def headline(matrix) -> str:
-    """One paragraph: how many claims are reproduced on each rung, and up to where they hold.
+    """The verdicts on the base rung, what fails plausibility, and what decides each claim.
 
     Parameters
     ----------
@@ -281,24 +356,51 @@ def headline(matrix) -> str:
     Returns
     -------
     str
-        Plain text (with typographic quotes): the reproduced counts per
-        rung, the counts of the first rung's other verdicts, and how many
-        claims hold up to the last rung.
+        Markdown: the counts on the ladder's plausible rungs (columns that
+        fail plausibility are named with what fails and never counted), how
+        many claims hold up to the last plausible rung, and for each claim
+        not reproduced on the base rung the one-change columns that change its
+        verdict (:func:`deciders`; implausible ones marked), or that none does.
     """
-    rungs = [s for s in matrix.scenarios if s.kind == "rung"]
+    rungs = matrix.plausible_rungs()
     judged = [c for c in CLAIMS if c.rests_on is None]
+    if not rungs:
+        return "No rung of the ladder passes the plausibility check: no claim is judged."
+    base = rungs[0]
+    first = matrix.counts(base.key)
+    counts = ", ".join(f"{first[v]} {v}" for v in ("reproduced", "partly", "inconclusive",
+                                                     "not reproduced", "not testable") if first[v])
     parts = [f"{matrix.counts(s.key)['reproduced']} on “{s.label}”" for s in rungs]
-    up = {}
+    out = [f"Of the {len(judged)} claims judged (abstract rows rest on case rows), on the base "
+           f"rung “{base.label}” (the paper's model as plant and controller model, on the first "
+           f"reading of Table 1 that passes every plausibility check, with exact measurements): "
+           f"{counts}."]
+    if len(rungs) > 1:
+        out.append("Reproduced on each plausible rung: " + "; ".join(parts) + ".")
+    grey = [s for s in matrix.scenarios if not matrix.is_plausible(s.key)]
+    if grey:
+        out.append("Not counted, because they fail the plausibility check: " + "; ".join(
+            f"“{s.label}” ({', '.join(matrix.plausibility[s.key]['fails'])})" for s in grey) + ".")
+    top = rungs[-1]
+    held = sum(matrix.holds_up_to(c.id)[0] == top.label for c in judged)
+    out.append(f"{held} claim(s) hold on every plausible rung up to “{top.label}”.")
+    lines = []
     for c in judged:
-        up.setdefault(matrix.holds_up_to(c.id)[0], []).append(c.id)
-    first = matrix.counts(rungs[0].key)
-    top = rungs[-1].label
-    return (f"Of the {len(judged)} claims judged (abstract rows rest on case rows), the number "
-            "reproduced on each rung of the ladder: " + "; ".join(parts) + ". "
-            f"Under “{rungs[0].label}”, where the paper's own model is both plant and controller "
-            f"model and the measurements are exact, {first['not reproduced']} are not reproduced, "
-            f"{first['not testable']} cannot be tested and {first['partly']} hold only partly. "
-            f"{len(up.get(top, []))} claim(s) hold on every rung up to “{top}”.")
+        v = matrix.verdicts[c.id][base.key].verdict
+        if v == "reproduced" or c.rule == "none":
+            continue
+        ch = deciders(matrix, c.id, base.key)
+        if ch:
+            what = "; ".join(f"{nv} under “{s.label}”" + ("" if ok else " (implausible)")
+                             for s, nv, ok in ch)
+        else:
+            what = "no one-change column changes it"
+        lines.append(f"- {c.text} ({c.id}): {v} here; {what}.")
+    text = " ".join(out)
+    if lines:
+        text += ("\n\nWhat decides each claim not reproduced on the base rung, read from the "
+                 "one-change columns:\n\n" + "\n".join(lines))
+    return text
 
 
 def legend() -> str:
@@ -311,11 +413,44 @@ def legend() -> str:
         ``verdict-rules``.
     """
     return ("Legend: " + "; ".join(f"{_NICE[v]}" for v in _NICE if v != "see row")
-            + "; ↑ an abstract row, showing the verdict of the case row it rests on. "
-              "The rules are in {ref}`verdict-rules`.")
+            + "; ↑ an abstract row, showing the verdict of the case row it rests on; "
+              "k/n: the seeds that, judged alone, give the cell's verdict; † a verdict moved by "
+              "a revision after results were seen, or that depends on a choice so moved "
+              "({ref}`revised-verdicts`); a greyed column fails the plausibility check and is "
+              "not counted. The rules are in {ref}`verdict-rules`.")
 
 
-def matrix_html(matrix, kinds=("rung", "history"), root: str = "..") -> str:
+def _column_head(matrix, s, esc) -> str:
+    """A column's heading; an implausible column is greyed and says what it fails."""
+    if matrix.is_plausible(s.key):
+        return f"<th>{esc(s.label)}</th>"
+    fails = "; ".join(matrix.plausibility[s.key]["fails"])
+    return (f'<th style="opacity:0.6" title="{esc("implausible: " + fails, quote=True)}">'
+            f"{esc(s.label)}<br><small>implausible</small></th>")
+
+
+def revised_cells(path) -> set:
+    """The cells a revision moved, or that depend on a choice moved after verdicts were seen.
+
+    Parameters
+    ----------
+    path : path-like
+        ``book/data/verdict_revisions.json``.
+
+    Returns
+    -------
+    set of (str, str)
+        ``(claim id, scenario key)`` of every entry of its ``"revisions"``
+        and ``"depends"``.
+    """
+    import json
+    from pathlib import Path
+
+    data = json.loads(Path(path).read_text())
+    return {(r["claim"], r["scenario"]) for r in data["revisions"] + data.get("depends", [])}
+
+
+def matrix_html(matrix, kinds=("rung", "history"), root: str = "..", revised=()) -> str:
     """The verdict matrix as a coloured HTML table (id ``verdict-matrix``).
 
     Parameters
@@ -326,6 +461,8 @@ def matrix_html(matrix, kinds=("rung", "history"), root: str = "..") -> str:
     root : str
         Relative path from the page that shows the table to the book's root;
         each cell links to the figure that shows its claim's evidence.
+    revised : collection of (str, str)
+        ``(claim id, scenario key)`` of cells to mark "†" (:func:`revised_cells`).
 
     Returns
     -------
@@ -335,10 +472,11 @@ def matrix_html(matrix, kinds=("rung", "history"), root: str = "..") -> str:
     import html
 
     cols = [s for s in matrix.scenarios if s.kind in kinds]
+    revised = set(revised)
     esc = html.escape
     out = ['<table id="verdict-matrix" class="verdict-matrix" '
            'style="border-collapse:collapse;font-size:0.85em">',
-           "<thead><tr><th>claim</th>" + "".join(f"<th>{esc(s.label)}</th>" for s in cols)
+           "<thead><tr><th>claim</th>" + "".join(_column_head(matrix, s, esc) for s in cols)
            + "<th>holds up to</th></tr></thead><tbody>"]
     for c in CLAIMS:
         base = c if c.rests_on is None else next(x for x in CLAIMS if x.id == c.rests_on)
@@ -351,9 +489,12 @@ def matrix_html(matrix, kinds=("rung", "history"), root: str = "..") -> str:
             text = _NICE[shown].split(" ")[0] if v.verdict != "see row" else "↑ " + _NICE[shown].split(" ")[0]
             if v.verdict != "see row" and v.agree is not None and v.seeds > 1:
                 text += f" <small>{v.agree}/{v.seeds}</small>"  # seeds that agree, each judged alone
+            if (c.id, s.key) in revised:
+                text += "†"
             tip = esc(f"{s.label}: {shown}. {v.measured}. {v.reason}", quote=True)
             body = f'<a href="{href}" title="{tip}">{text}</a>' if href else f'<span title="{tip}">{text}</span>'
-            cells.append(f'<td style="background:{COLOURS[shown]};text-align:center">{body}</td>')
+            grey = "" if matrix.is_plausible(s.key) else ";opacity:0.45;filter:grayscale(1)"
+            cells.append(f'<td style="background:{COLOURS[shown]};text-align:center{grey}">{body}</td>')
         up = f"see {c.rests_on}" if c.rests_on else matrix.holds_up_to(c.id)[0]
         out.append(f'<tr><td style="min-width:14em">{esc(c.text)} <small>({esc(c.where)})</small></td>'
                    + "".join(cells)

@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -25,13 +25,14 @@ import numpy as np
 from flexexo import metrics
 from flexexo.claims import CLAIMS, VERDICT_LABELS, VERDICTS, judge
 from flexexo.loss import DEFAULT_LOSS, LossCriterion, loss_measures
-from flexexo.scenarios import LADDER, SCENARIOS, Assumptions, Scenario, sine_reference, step_reference
+from flexexo.scenarios import (LADDER, SCENARIOS, TORQUE_LIMIT, Assumptions, Scenario,
+                               sine_reference, step_reference)
 from flexexo.simulation import ActuatorFault, ExternalTorque, simulate
 
 __all__ = ["SCHEMA", "CASES", "Matrix", "run_case", "case_numbers", "run_scenario", "run_all",
            "load_or_run", "fingerprint", "run_record", "fault_perturbation", "OUTPUT_ENTRIES", "judge_all", "write_snapshot", "md_cell", "plausibility", "T_STEP", "T_FAULT", "T_SINE",
-           "FAULT_TIME", "FAULT_GAIN", "CASE3_LAMBDAS", "TS_SWEEP", "STEADY", "CASE3_WINDOW",
-           "RMSE_WINDOW", "SPEED_LIMIT", "WINDUP_LIMIT", "TRACKS_FRACTION", "peak_near_reversal",
+           "FAULT_TIME", "FAULT_GAIN", "PLAUSIBILITY_CRITERIA", "plausible", "CASE3_LAMBDAS", "TS_SWEEP", "STEADY", "CASE3_WINDOW",
+           "RMSE_WINDOW", "SAMPLING_FROM", "SPEED_LIMIT", "WINDUP_LIMIT", "TRACKS_FRACTION", "peak_near_reversal",
            "REVERSAL_FROM", "PEAK_BAND", "REVERSAL_WINDOW"]
 
 #: Version of the layout of ``matrix.json``; later columns (discretizations,
@@ -56,6 +57,8 @@ TS_SWEEP = (0.001, 0.002, 0.005, 0.01, 0.02)
 STEADY = (10.0, 20.0)
 #: Window of Case 4's RMS errors [s].
 RMSE_WINDOW = (2.0, 20.0)
+#: Where the sampling sweep's RMS error starts [s]: after the start-up transient.
+SAMPLING_FROM = 5.0
 #: Window of Case 3's chattering and RMS error [s].
 CASE3_WINDOW = (5.0, 20.0)
 #: Where Case 4's largest error is looked for [s]: after the start-up transient.
@@ -70,6 +73,7 @@ REVERSAL_WINDOW = 0.5
 SPEED_LIMIT = 8000 * 2 * math.pi / 60 / 30
 #: Plausibility: largest wind-up of a torsion spring taken as credible [rad] (half a turn).
 WINDUP_LIMIT = math.pi
+
 #: Plausibility: a scenario "could produce the paper's kind of result" if ISTSMC tracks
 #: Case 4 with an RMS error below this fraction of each joint's amplitude.
 TRACKS_FRACTION = 0.1
@@ -313,7 +317,8 @@ def case_numbers(case: str, runs: dict, a: Assumptions) -> dict:
                     "reversal_times_s": revt.tolist(),
                     # NaN where the run cannot decide (None would not survive the JSON file)
                     "max_error_near_reversal": _undecided_as_nan(
-                        peak_near_reversal(r.t[after], r.error[after, 0], revt)),
+                        peak_near_reversal(r.t[after], r.error[after, 0], revt,
+                                           within=REVERSAL_WINDOW, band=PEAK_BAND)),
                     "peak_torque_Nm": [float(np.max(np.abs(r.tau[:, j]))) for j in (0, 1)],
                     "peak_torque_net_Nm": [float(np.max(np.abs(net[:, j]))) for j in (0, 1)],
                     "tracks": all(metrics.rmse(r.t[late], r.error[late, j]) < TRACKS_FRACTION * amps[j]
@@ -326,7 +331,7 @@ def case_numbers(case: str, runs: dict, a: Assumptions) -> dict:
             rs = {Ts: runs[f"{name} Ts={Ts * 1e3:g} ms"] for Ts in TS_SWEEP}
             rm = {}
             for Ts, r in rs.items():
-                w = r.t >= 5.0
+                w = r.t >= SAMPLING_FROM
                 rm[f"{Ts * 1e3:g}"] = (math.degrees(metrics.rmse(r.t[w], r.error[w, 1]))
                                        if r.ok and w.sum() > 1 else math.inf)
             lo, hi = rm[f"{TS_SWEEP[0] * 1e3:g}"], rm[f"{TS_SWEEP[-1] * 1e3:g}"]
@@ -429,12 +434,13 @@ def fault_perturbation(run, model, reading: str = "gain", gain: float = FAULT_GA
 def plausibility(all_runs: dict, a: Assumptions, numbers: dict) -> dict:
     """Is the scenario physically plausible, and could it give the paper's kind of result?
 
-    From every run of a scenario that did not diverge (sampling sweep
-    excluded): the largest spring
-    wind-up ``|θ − q|``, commanded torque and motor speed, against
-    :data:`WINDUP_LIMIT`, the scenario's torque limit and :data:`SPEED_LIMIT`;
-    and whether ISTSMC tracks Case 4 within :data:`TRACKS_FRACTION` of each
-    joint's amplitude (RMS over 2–20 s).
+    From every run of a scenario that finished (sampling sweep excluded):
+    the largest spring wind-up ``|θ − q|``, commanded torque and motor
+    speed, against :data:`WINDUP_LIMIT`, the assumed drive's peak
+    :data:`flexexo.scenarios.TORQUE_LIMIT` (whether or not the scenario
+    limits the torque) and :data:`SPEED_LIMIT`; and whether ISTSMC tracks
+    Case 4 within :data:`TRACKS_FRACTION` of each joint's amplitude (RMS over
+    2–20 s). Each is a pass/fail of :data:`PLAUSIBILITY_CRITERIA`.
 
     Parameters
     ----------
@@ -471,13 +477,58 @@ def plausibility(all_runs: dict, a: Assumptions, numbers: dict) -> dict:
     ist = numbers["case4"]["ISTSMC"]
     tracks = bool(ist["ok"] and all(ist["rmse_deg"][j] < TRACKS_FRACTION * amp
                                     for j, amp in enumerate((15.0, 20.0))))
-    return {"max_windup_rad": windup, "windup_run": worst["windup"][1],
-            "windup_ok": bool(windup <= WINDUP_LIMIT),
-            "max_torque_Nm": torque, "torque_run": worst["torque"][1],
-            "torque_limit_Nm": a.tau_max if a.tau_max is not None else math.inf,
-            "max_motor_speed_rad_s": speed, "speed_run": worst["speed"][1],
-            "speed_ok": bool(speed <= SPEED_LIMIT),
-            "istsmc_tracks_case4": tracks}
+    # With no finished run there is nothing to measure the demands on: those criteria are
+    # undecided (None), and the scenario fails for that instead.
+    none = not worst["windup"][1]
+    out = {"max_windup_rad": windup, "windup_run": worst["windup"][1],
+           "windup_ok": None if none else bool(windup <= WINDUP_LIMIT),
+           "max_torque_Nm": torque, "torque_run": worst["torque"][1],
+           "torque_limit_Nm": a.tau_max if a.tau_max is not None else math.inf,
+           "torque_ok": None if none else bool(torque <= TORQUE_LIMIT),
+           "max_motor_speed_rad_s": speed, "speed_run": worst["speed"][1],
+           "speed_ok": None if none else bool(speed <= SPEED_LIMIT),
+           "istsmc_tracks_case4": tracks}
+    out["fails"] = ([NO_RUN_FINISHED] if none else []) + [
+        what for key, what in PLAUSIBILITY_CRITERIA if out[key] is False]
+    out["plausible"] = not out["fails"]
+    return out
+
+
+#: What :func:`plausibility` reports when no run of Cases 1–4 finished.
+NO_RUN_FINISHED = "no run of Cases 1–4 finished"
+
+
+#: The plausibility criteria, each a pass/fail of :func:`plausibility`, with what a failure
+#: says; fixed, with the limits' reasons (:data:`WINDUP_LIMIT`, :data:`TORQUE_LIMIT`,
+#: :data:`SPEED_LIMIT`, :data:`TRACKS_FRACTION`), before the ladder's base was chosen.
+PLAUSIBILITY_CRITERIA = (
+    ("windup_ok", "springs wound up beyond half a turn"),
+    ("torque_ok", "commanded torque beyond the drive's peak"),
+    ("speed_ok", "motor speed beyond the drive's"),
+    ("istsmc_tracks_case4", "ISTSMC does not track Case 4"),
+)
+
+
+def plausible(numbers_of_seeds) -> tuple:
+    """Whether a scenario passes every plausibility criterion in every seed.
+
+    Parameters
+    ----------
+    numbers_of_seeds : list of dict
+        The scenario's numbers, one dict per seed, each with ``"plausibility"``
+        (:func:`plausibility`).
+
+    Returns
+    -------
+    (bool, list of str)
+        True and ``[]``, or False and what fails (in how many seeds).
+    """
+    fails, seeds = [], len(numbers_of_seeds)
+    for what in [NO_RUN_FINISHED] + [w for _, w in PLAUSIBILITY_CRITERIA]:
+        bad = sum(what in n["plausibility"]["fails"] for n in numbers_of_seeds)
+        if bad:
+            fails.append(what + (f" (in {bad} of {seeds} seeds)" if seeds > 1 else ""))
+    return not fails, fails
 
 
 def _json_safe(x):
@@ -560,10 +611,46 @@ class Matrix:
     scenarios : list of Scenario
     verdicts : dict
         ``verdicts[claim id][scenario key]`` is a :class:`flexexo.claims.Verdict`.
+    plausibility : dict
+        ``{scenario key: {"plausible": bool, "fails": [str]}}`` from
+        :func:`plausible`; a column missing here counts as plausible.
     """
 
     scenarios: list
     verdicts: dict
+    plausibility: dict = field(default_factory=dict)
+
+    def is_plausible(self, key: str) -> bool:
+        """Whether the column ``key`` passed every plausibility criterion.
+
+        Parameters
+        ----------
+        key : str
+            Scenario key.
+
+        Returns
+        -------
+        bool
+            An implausible column is shown greyed and never counts in the
+            headline or in :meth:`holds_up_to`.
+        """
+        return bool(self.plausibility.get(key, {}).get("plausible", True))
+
+    def plausible_rungs(self) -> list:
+        """The ladder's rungs up to the first that fails plausibility (the rungs above it
+        build on an implausible platform).
+
+        Returns
+        -------
+        list of Scenario
+        """
+        out = []
+        for s in self.scenarios:
+            if s.kind == "rung":
+                if not self.is_plausible(s.key):
+                    break
+                out.append(s)
+        return out
 
     def holds_up_to(self, cid: str) -> tuple:
         """``(label, flag)``: the last rung r such that the claim holds on every rung up to r.
@@ -580,9 +667,10 @@ class Matrix:
         Returns
         -------
         (str, bool)
-            ``(label, flag)``; "holds" means "reproduced".
+            ``(label, flag)``; "holds" means "reproduced". Only the
+            plausible rungs count (:meth:`plausible_rungs`).
         """
-        rungs = [s for s in self.scenarios if s.kind == "rung"]
+        rungs = self.plausible_rungs()
         held = [self.verdicts[cid][s.key].verdict == "reproduced" for s in rungs]
         last = "none"
         for s, h in zip(rungs, held):
@@ -620,7 +708,7 @@ class Matrix:
         dict
             ``"schema"`` (:data:`SCHEMA`); ``"scenarios"``, one dict per
             column (``key``, ``label``, ``kind``, ``change``, ``reason``,
-            ``base``, ``seeds``); ``"rows"``, one per claim: the claim's
+            ``base``, ``seeds``, ``plausible``, ``fails``); ``"rows"``, one per claim: the claim's
             fields, ``holds_up_to`` and ``holds_again_later`` (None and false
             for abstract rows) and its verdicts by scenario key, as dicts.
             Infinite numbers are ``"inf"``/``"-inf"``, NaN is None.
@@ -633,7 +721,9 @@ class Matrix:
         return _json_safe({"schema": SCHEMA,
                            "scenarios": [{"key": s.key, "label": s.label, "kind": s.kind,
                                           "change": s.change, "reason": s.reason, "base": s.base,
-                                          "seeds": len(s.assumptions.seeds)}
+                                          "seeds": len(s.assumptions.seeds),
+                                          "plausible": self.is_plausible(s.key),
+                                          "fails": self.plausibility.get(s.key, {}).get("fails", [])}
                                          for s in self.scenarios],
                            "rows": rows})
 
@@ -666,7 +756,9 @@ class Matrix:
         scs = [scenario(s["key"]) for s in d["scenarios"]]
         verdicts = {row["claim"]["id"]: {k: Verdict(**v) for k, v in row["verdicts"].items()}
                     for row in d["rows"]}
-        return cls(scs, verdicts)
+        plaus = {s["key"]: {"plausible": s.get("plausible", True), "fails": s.get("fails", [])}
+                 for s in d["scenarios"]}
+        return cls(scs, verdicts, plaus)
 
     def verdict_table(self) -> dict:
         """``{claim id: {scenario key: verdict}}``, the part a snapshot keeps.
@@ -678,7 +770,7 @@ class Matrix:
         """
         return {cid: {k: v.verdict for k, v in row.items()} for cid, row in self.verdicts.items()}
 
-    def to_markdown(self, kinds=("rung", "history"), links: bool = True) -> str:
+    def to_markdown(self, kinds=("rung", "history"), links: bool = True, revised=()) -> str:
         """The matrix as a Markdown table, for the columns of the given kinds.
 
         Parameters
@@ -688,6 +780,10 @@ class Matrix:
         links : bool
             Append to each claim a MyST ``{ref}`` link to the book's figure
             of its evidence (for the book; off for ``matrix.md``).
+        revised : collection of (str, str)
+            ``(claim id, scenario key)`` of the cells whose verdict was moved
+            by a revision, or depends on a choice moved after verdicts were
+            seen: marked "†".
 
         Returns
         -------
@@ -697,7 +793,8 @@ class Matrix:
         """
         cols = [s for s in self.scenarios if s.kind in kinds]
         short = VERDICT_LABELS
-        head = ("| claim | paper | " + " | ".join(md_cell(s.label) for s in cols) +
+        label = lambda s: md_cell(s.label) + ("" if self.is_plausible(s.key) else " ⚠ implausible")  # noqa: E731
+        head = ("| claim | paper | " + " | ".join(label(s) for s in cols) +
                 " | holds up to |\n|---|---|" + "---|" * len(cols) + "---|\n")
         lines = []
         for c in CLAIMS:
@@ -709,8 +806,10 @@ class Matrix:
             else:
                 up, flag = self.holds_up_to(c.id)
                 up = md_cell(up) + (" (fails, then holds again)" if flag else "")
+            revised = set(revised)
             cells = [(short[v.verdict] + (f" ({v.agree} of {v.seeds} seeds)"
-                                          if v.agree is not None and v.seeds > 1 else ""))
+                                          if v.agree is not None and v.seeds > 1 else "")
+                      + (" †" if (c.id, v.scenario) in revised else ""))
                      if v.verdict != "see row" else f"↑ {short[v.measured]}"
                      for v in (self.verdicts[c.id][s.key] for s in cols)]
             lines.append(f"| {text} | {md_cell(c.where)} | " + " | ".join(cells) + f" | {up} |")
@@ -881,7 +980,12 @@ def judge_all(scenarios, numbers: dict) -> Matrix:
                 verdicts[c.id][s.key] = type(base)(c.id, s.key, "see row", base.verdict,
                                                     f"rests on {c.rests_on}; not counted again",
                                                     seeds=base.seeds)
-    return Matrix(list(scenarios), verdicts)
+    plaus = {}
+    for s in scenarios:
+        if all("plausibility" in n for n in numbers[s.key]):
+            ok, fails = plausible(numbers[s.key])
+            plaus[s.key] = {"plausible": ok, "fails": fails}
+    return Matrix(list(scenarios), verdicts, plaus)
 
 
 def write_snapshot(matrix: Matrix, path) -> Path:

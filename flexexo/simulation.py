@@ -598,7 +598,8 @@ def _finish(run, recording, Ts, n, bounds, meta):
             status = "lost"
             message = (f"lost at t = {lost.t:.4g} s: {lost.reason}; the result stops at the "
                        f"sample before")
-            rec, ref, t = rec[:lost.index], ref[:lost.index], t[:lost.index]
+            # copies: the samples after the loss are not kept alive behind a view
+            rec, ref, t = rec[:lost.index].copy(), ref[:lost.index].copy(), t[:lost.index].copy()
             meta["lost"] = {"t": lost.t, "since": lost.since, "reason": lost.reason}
     else:
         status = "diverged"

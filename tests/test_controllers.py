@@ -185,7 +185,7 @@ def test_pid_gains_scalar_or_per_joint():
 @pytest.mark.parametrize("bad", ["bogus", None, ["literal"]])
 def test_paper_surface_names_the_argument(paper_params, cls, bad):
     """The message used to name paper.surface_gains' own argument, ``reading``."""
-    with pytest.raises(ValueError, match=r"^surface: expected one of \['literal', 'triple_pole'\]"):
+    with pytest.raises(ValueError, match=r"^surface: expected one of \['fast_triple_pole', 'literal', 'triple_pole'\]"):
         cls.paper(paper_params, surface=bad)
 
 

@@ -35,7 +35,7 @@ PATH_TOL = 1e-12
 #: Classical steps per sample of the fine reference.
 REFERENCE_STEPS = 2560
 
-FRICTION = scenarios.scenario("friction").assumptions
+FRICTION = scenarios.FRICTION_AS_REVISED  # the rung the revision was measured on
 SINES = fx.Reference(fx.Sine(-0.26, 0.5), fx.Sine(0.35, 0.5))
 
 
@@ -175,7 +175,7 @@ def test_without_friction_the_classical_steps_bit_for_bit(paper_params, rng):
                 paper_params.to_vector(), np.zeros(10)]
         assert np.array_equal(np.array(got(*args)), np.array(want(*args)))
 
-    smooth = scenarios.scenario("sensing").assumptions
+    smooth = scenarios.SENSING_AS_REVISED
     for kw in ({}, {"compile": False}):
         a = fx.simulate(smooth.plant(), smooth.istsmc(), SINES, 2.0, **smooth.sim_kwargs(0), **kw)
         b = fx.simulate(smooth.plant(), smooth.istsmc(), SINES, 2.0,

@@ -194,7 +194,8 @@ def test_batch_on_lanes_equals_single_runs_with_a_diverging_plant():
     plants[5] = dataclasses.replace(p, m2=p.m2 * 3.0)  # Table 2's gains lose this arm
     batch = _assert_batch_is_single(plants, fx.ISTSMC.paper(p), SINES, 3.0)
     statuses = [r.status for r in batch]
-    assert statuses[5] == "diverged" and statuses.count("ok") == len(plants) - 1
+    # the others finish, or lose the arm by the physical criterion without diverging
+    assert statuses[5] == "diverged" and statuses.count("diverged") == 1
 
 
 @pytest.mark.parametrize("kind", ["PID", "STSMC", "ISTSMC-implicit"])
@@ -412,11 +413,11 @@ def test_a_summarys_view_keeps_only_its_own_run():
     plants = _plants(p, 9)
     got = fx.simulate_batch(plants, fx.STSMC.paper(p), SINES, 1.0, workers=1,
                             summary=lambda r: r.x[-1])
-    one_run = fx.simulate(plants[0], fx.STSMC.paper(p), SINES, 1.0)
-    record = len(one_run.t) * fx.layouts.RECORD.size * 8
     roots = []
     for i, (x_end, plant) in enumerate(zip(got, plants)):
-        np.testing.assert_array_equal(x_end, fx.simulate(plant, fx.STSMC.paper(p), SINES, 1.0).x[-1])
+        alone = fx.simulate(plant, fx.STSMC.paper(p), SINES, 1.0)  # some are lost, and stop early
+        record = len(alone.t) * fx.layouts.RECORD.size * 8
+        np.testing.assert_array_equal(x_end, alone.x[-1])
         root = x_end
         while root.base is not None:
             root = root.base

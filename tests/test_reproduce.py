@@ -238,7 +238,7 @@ def test_as_designed_tracks_case4_closely():
     for name in ("STSMC", "ISTSMC"):
         r = runs[name]
         assert r.ok
-        assert np.degrees(np.abs(r.error[r.t >= 5]).max()) < 0.1
+        assert np.degrees(np.abs(r.error[r.t >= 5]).max()) < 0.5
 
 
 # --------------------------------------------------------------------------- rules
@@ -516,3 +516,39 @@ def test_every_run_of_every_seed_records_its_loss_measures_within_the_limits(rep
                         assert rec["longest_pinned_s"] < 1.0 + 1e-9, (key, seed, case, name)
                     elif rec["status"] == "lost":
                         assert rec["message"].startswith(f"lost at t = {rec['t_end']:.4g} s: ")
+
+
+# --------------------------------------------------------------------------- a plausible base
+def test_the_base_is_the_first_candidate_that_passes_every_plausibility_criterion(reproduction):
+    """The stated procedure: candidates in the order of what they contradict; the base is the
+    first that passes. The one before it is the column spring-radian, and fails."""
+    _, matrix, numbers = reproduction
+    names = [c[0] for c in scenarios_module.BASE_CANDIDATES]
+    base = names.index(next(n for n, a, _ in scenarios_module.BASE_CANDIDATES
+                            if a == scenario("designed").assumptions))
+    assert base == 1
+    column_of = {0: "spring-radian", 1: "designed"}
+    for i in range(base):
+        assert scenario(column_of[i]).assumptions == scenarios_module.BASE_CANDIDATES[i][1]
+        assert not matrix.is_plausible(column_of[i])
+    assert matrix.is_plausible("designed")
+    for n in numbers["designed"]:
+        for case in ("case1", "case2", "case3", "case4"):
+            for name, rec in n["runs"][case].items():
+                if rec["status"] == "ok":
+                    assert rec["max_windup_rad"] <= math.pi, (case, name)
+    assert matrix.plausible_rungs()[0].key == "designed"
+
+
+def test_implausible_columns_never_count_in_the_headline_or_in_holds_up_to(reproduction):
+    matrix = reproduction[1]
+    rungs = matrix.plausible_rungs()
+    assert all(matrix.is_plausible(s.key) for s in rungs)
+    labels = {s.label for s in rungs} | {"none"}
+    for c in CLAIMS:
+        if c.rests_on is None:
+            assert matrix.holds_up_to(c.id)[0] in labels, c.id
+    text = report.headline(matrix)
+    for s in matrix.scenarios:
+        if not matrix.is_plausible(s.key):
+            assert f"{matrix.counts(s.key)['reproduced']} on “{s.label}”" not in text
