@@ -75,6 +75,10 @@ CHOICES = (
            "the fault at 5.9 s and six seconds after it for the recovery", FIRST_VERDICTS, SAME_COMMIT),
     Choice(_R + "T_SINE", reproduce.T_SINE, "s", "window", "horizon of Cases 3, 4 and the sweep",
            "the time axis of Figures 5–7", FIRST_VERDICTS, SAME_COMMIT),
+    Choice(_R + "TS_SWEEP", reproduce.TS_SWEEP, "s", "window",
+           "the sample times of the sampling sweep (contribution 3)",
+           "a decade either side of Table 1's 0.01 s, within what a 100 Hz-class loop can run",
+           FIRST_VERDICTS, SAME_COMMIT),
     Choice(_R + "RMSE_WINDOW", reproduce.RMSE_WINDOW, "s", "window",
            "Case 4's RMS errors and the reversals they are read at",
            "after the start-up, in which every law catches up with a reference that already moves; "
@@ -188,12 +192,12 @@ CHOICES = (
     Choice(_S + "AS_DESIGNED.spring", scenarios.AS_DESIGNED.spring, "", "platform",
            "Table 1's '2 N.m' read per degree on the ladder",
            "the first candidate of BASE_CANDIDATES that passes every plausibility criterion",
-           "this revision", "moved from per radian after the ladder's verdicts were seen, "
+           "5977529", "moved from per radian after the ladder's verdicts were seen, "
            "by a procedure stated first"),
     Choice(_S + "SENSING_RATE", scenarios.SENSING_RATE, "", "platform",
            "the rate estimator of '+ sensing'",
            "the candidate with the smallest worst-channel RMS rate error on the base's Case 4 "
-           "angles, quantized by the encoders", "this revision",
+           "angles, quantized by the encoders", "5977529",
            "recomputed by its stated criterion on the new base (it was the filtered difference "
            "with Tf = 2 Ts on the old one)"),
 )

@@ -360,7 +360,7 @@ def headline(matrix) -> str:
         fail plausibility are named with what fails and never counted), how
         many claims hold up to the last plausible rung, and for each claim
         not reproduced on the base rung the one-change columns that change its
-        verdict (:func:`deciders`; implausible ones marked), or that none does.
+        verdict (:func:`flexexo.report.deciders`; implausible ones marked), or that none does.
     """
     rungs = matrix.plausible_rungs()
     judged = [c for c in CLAIMS if c.rests_on is None]
@@ -462,7 +462,7 @@ def matrix_html(matrix, kinds=("rung", "history"), root: str = "..", revised=())
         Relative path from the page that shows the table to the book's root;
         each cell links to the figure that shows its claim's evidence.
     revised : collection of (str, str)
-        ``(claim id, scenario key)`` of cells to mark "†" (:func:`revised_cells`).
+        ``(claim id, scenario key)`` of cells to mark "†" (:func:`flexexo.report.revised_cells`).
 
     Returns
     -------

@@ -499,7 +499,7 @@ NO_RUN_FINISHED = "no run of Cases 1–4 finished"
 
 
 #: The plausibility criteria, each a pass/fail of :func:`plausibility`, with what a failure
-#: says; fixed, with the limits' reasons (:data:`WINDUP_LIMIT`, :data:`TORQUE_LIMIT`,
+#: says; fixed, with the limits' reasons (:data:`WINDUP_LIMIT`, :data:`flexexo.scenarios.TORQUE_LIMIT`,
 #: :data:`SPEED_LIMIT`, :data:`TRACKS_FRACTION`), before the ladder's base was chosen.
 PLAUSIBILITY_CRITERIA = (
     ("windup_ok", "springs wound up beyond half a turn"),

@@ -201,7 +201,9 @@ def test_the_numbers_before_the_friction_revision_are_the_old_integration():
     assert all(len(data["numbers"][s.key]) == len(s.assumptions.seeds) for s in friction)
     sc = scenario("first-baseline")
     old = dataclasses.replace(sc, assumptions=sc.assumptions.replace(integrator="rk4"))
-    rerun = json.loads(json.dumps(reproduce._json_safe(reproduce.run_scenario(old, 0))))
+    rerun = reproduce.run_scenario(old, 0)
+    rerun.pop("runs")  # not kept in the file (the script drops it)
+    rerun = json.loads(json.dumps(reproduce._json_safe(rerun)))
     assert rerun == data["numbers"]["first-baseline"][0]
 
 

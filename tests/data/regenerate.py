@@ -16,7 +16,7 @@ from flexexo.scenarios import scenario
 
 OUT = Path(__file__).with_name("case_metrics.json")
 #: Scenarios whose Case 4 runs are recorded (seed 0).
-KEYS = ("designed", "sensing", "first-baseline")
+KEYS = ("designed", "sensing", "spring-radian", "first-baseline")
 
 
 def compute() -> dict:

@@ -1,0 +1,92 @@
+"""Every number the verdicts rest on is in the dated table, and the record of revised verdicts
+agrees with the verdicts now."""
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexexo import choices, claims, reproduce
+
+ROOT = Path(__file__).resolve().parent.parent
+REVISIONS = ROOT / "book" / "data" / "verdict_revisions.json"
+SNAPSHOT = ROOT / "book" / "data" / "verdict_snapshot.json"
+#: Numbers the paper prints, not choices of the reproduction.
+FROM_THE_PAPER = {"FAULT_TIME", "FAULT_GAIN", "CASE3_LAMBDAS"}
+
+
+def _numeric_constants(module):
+    for name in module.__all__:
+        val = getattr(module, name)
+        if name.isupper() and isinstance(val, (int, float, tuple)) and not isinstance(val, bool):
+            if isinstance(val, tuple) and not all(isinstance(x, (int, float)) for x in val):
+                continue
+            yield name, val
+
+
+@pytest.mark.parametrize("module", [reproduce, claims], ids=lambda m: m.__name__)
+def test_every_numeric_constant_the_verdicts_read_is_dated(module):
+    dated = {c.name.rsplit(".", 1)[-1]: c for c in choices.CHOICES}
+    for name, val in _numeric_constants(module):
+        if name in FROM_THE_PAPER:
+            continue
+        assert name in dated, f"{module.__name__}.{name} is not in flexexo.choices.CHOICES"
+        got = dated[name].value
+        assert np.allclose(np.ravel(got), np.ravel(val), rtol=1e-4), (name, got, val)
+
+
+def test_every_commit_named_is_in_the_history():
+    git = shutil.which("git")
+    if git is None or not (ROOT / ".git").exists():
+        pytest.skip("no git history here")
+    shallow = subprocess.run([git, "-C", str(ROOT), "rev-parse", "--is-shallow-repository"],
+                             capture_output=True, text=True).stdout.strip()
+    if shallow == "true":
+        pytest.skip("a shallow clone: old commits are absent")
+    for commit in {c.fixed_in for c in choices.CHOICES} | {choices.FIRST_VERDICTS}:
+        out = subprocess.run([git, "-C", str(ROOT), "cat-file", "-t", commit],
+                             capture_output=True, text=True)
+        assert out.stdout.strip() == "commit", commit
+
+
+def test_choices_set_after_the_first_verdicts_say_so():
+    for c in choices.CHOICES:
+        if c.fixed_in == choices.FIRST_VERDICTS:
+            assert c.moved == choices.SAME_COMMIT, c.name
+        assert c.kind in ("window", "band", "floor", "limit", "platform"), c.name
+
+
+def test_the_revision_record_ends_on_every_current_verdict():
+    """The last recorded verdict of every revised cell is the one in the reviewed snapshot,
+    every entry names a recorded change, and each change moved at least one cell."""
+    data = json.loads(REVISIONS.read_text())
+    now = json.loads(SNAPSHOT.read_text())["verdicts"]
+    ids = [c["id"] for c in data["changes"]]
+    assert len(ids) == len(set(ids))
+    last = {}
+    for r in data["revisions"]:
+        assert r["change"] in ids, r
+        assert r["before"] != r["after"], r
+        prev = last.get((r["claim"], r["scenario"]))
+        if prev is not None:
+            assert prev["after"] == r["before"], (prev, r)  # a cell's history is a chain
+        last[r["claim"], r["scenario"]] = r
+    for (claim, key), r in last.items():
+        assert now[claim][key] == r["after"], (claim, key, r)
+    for cid in ids:
+        assert any(r["change"] == cid for r in data["revisions"]), cid
+    for r in data.get("depends", []):
+        assert now[r["claim"]][r["scenario"]] == r["now"], r
+
+
+def test_the_old_ladder_is_kept_beside_the_record():
+    old = json.loads((ROOT / "book" / "data" / "ladder_per_radian_verdicts.json").read_text())
+    data = json.loads(REVISIONS.read_text())
+    first = {}
+    for r in data["revisions"]:
+        if r["change"] != "peak-band":
+            first.setdefault((r["claim"], r["scenario"]), r["before"])
+    for (claim, key), before in first.items():
+        assert old["verdicts"][claim][key] == before, (claim, key)
