@@ -10,7 +10,7 @@ which a run is lost, and :func:`loss_measures` gives the quantities the
 criterion reads, so that a table can show how near a finished run came.
 
 The limits were fixed, with their reasons, before any verdict under them was
-computed:
+computed (after the verdicts of a ladder without them had been seen):
 
 * **joint range** ±π rad: an upper-limb joint (shoulder flexion, elbow)
   moves through well under a half-turn either way from its zero; a link past

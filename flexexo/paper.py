@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from flexexo.params import TABLE1
 
-__all__ = ["TABLE1", "TABLE2", "ERRATA", "surface_gains", "FAST_SURFACE_TIME"]
+__all__ = ["TABLE1", "TABLE2", "ERRATA", "FINDINGS", "surface_gains", "FAST_SURFACE_TIME"]
 
 #: Table 2 of the paper, as printed (units not stated there).
 TABLE2 = {
@@ -156,9 +156,23 @@ ERRATA = [
      "shown_in": "notebooks/30_stability"},
     {"id": "spring-unit", "where": "Table 1",
      "printed": "spring rate (N.m) 2",
-     "finding": "a stiffness has units N·m/rad; read as 2 N·m/rad for both joints.",
-     "shown_in": "notebooks/01_model"},
+     "finding": "a stiffness has units of N·m per angle, and Table 1 names none. Read per radian "
+                "the springs wind up almost a full turn to hold the arm, beyond the plausibility check's half turn; the ladder reads them per "
+                "degree, like Table 2's PID gains (the assumptions chapter's base choice).",
+     "shown_in": "notebooks/21_assumptions"},
 ]
+
+#: Entries of :data:`ERRATA` that are not discrepancies in the paper's text but findings of
+#: the reproduction (a property of the printed numbers on the simulated platform) or readings
+#: of text that is incomplete rather than wrong. Every other entry contradicts the printed
+#: sentence it quotes.
+FINDINGS = {
+    "pid-unstable": "a result of the reproduction: the paper reports the PID tracking",
+    "surface-needs-model": "a property of the printed law, which the paper does not claim otherwise",
+    "eq25-c2": "holds for the printed c2 = 1; fails only for the reproduction's Hurwitz reading",
+    "eq20-eq22-epsilons": "the usual 'for a suitable ε', stated as 'ε > 0'",
+    "spring-unit": "notation: a unit without an angle; what matters is the magnitude it implies",
+}
 
 
 def surface_gains(reading: str = "triple_pole") -> tuple:

@@ -334,7 +334,8 @@ def _solve_reference(err, q_eq):
 
     For joint feedback it is q_eq. For motor feedback it solves
     ``q_r + K⁻¹G(q_r) = θ_eq`` with the controller's model; when that model
-    differs from the plant, the soft springs give several roots, none at
+    differs from the plant, the soft springs (Table 1's rate read per radian, as ``Params.paper()``
+    does) give several roots, none at
     q_eq. The search starts at q_eq, then from a grid of starts ordered by
     their distance to q_eq, and returns the first root found.
     """
@@ -380,7 +381,7 @@ def equilibrium(plant: Params, pid: PID, q_eq, *, gain_scale: float = 1.0,
     The arm rests at ``q_eq`` and the integrator supplies whatever torque
     the gravity compensation leaves to hold. With motor feedback and a model
     that differs from the plant, ``q_r + K⁻¹G(q_r) = θ_eq`` has several roots
-    (the springs are soft); any root serves, because the law's Jacobian with
+    (the springs read per radian are soft); any root serves, because the law's Jacobian with
     respect to the state, hence :func:`sampled_loop_matrix`, does not depend
     on the reference.
 

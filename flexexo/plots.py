@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from flexexo.loss import DEFAULT_LOSS
+
 
 def plot_runs(results, labels, joint: int = 1, ax=None, title: str | None = None):
     """Trajectory, error and torque of one joint for several runs.
@@ -35,8 +37,11 @@ def plot_runs(results, labels, joint: int = 1, ax=None, title: str | None = None
 
     Notes
     -----
-    A run that diverged is drawn up to the time it diverged; when some runs
-    completed, the axes are scaled to those runs.
+    A run that was lost or diverged is drawn up to the sample before it
+    stopped, and its label says which and when; when some runs completed, the
+    axes are scaled to those runs. The angle and error axes never reach beyond
+    ±180°, the joint range of :class:`flexexo.loss.LossCriterion`: past it the
+    arm has turned over, and a run's numbers there only hide the others.
     """
     import matplotlib.pyplot as plt
 
@@ -55,7 +60,7 @@ def plot_runs(results, labels, joint: int = 1, ax=None, title: str | None = None
     longest = max(results, key=lambda r: r.t.size)  # a diverged run stops early
     ax[0].plot(longest.t, deg(longest.q_ref[:, joint]), "k--", lw=1, label="reference")
     for res, label in zip(results, labels):
-        name = label if res.ok else f"{label} (diverged at {res.t[-1]:.2f} s)"
+        name = label if res.ok else f"{label} ({res.status} at {_stop(res):.2f} s)"
         ax[0].plot(res.t, deg(res.q[:, joint]), label=name)
         ax[1].plot(res.t, deg(res.error[:, joint]), label=name)
         ax[2].plot(res.t, res.tau[:, joint], label=name)
@@ -68,6 +73,9 @@ def plot_runs(results, labels, joint: int = 1, ax=None, title: str | None = None
             lo, hi = float(vals.min()), float(vals.max())
             pad = 0.1 * (hi - lo) if hi > lo else max(1.0, abs(hi)) * 0.1
             a.set_ylim(lo - pad, hi + pad)
+    for a in (ax[0], ax[1]):
+        lo, hi = a.get_ylim()
+        a.set_ylim(max(lo, -_RANGE_DEG), min(hi, _RANGE_DEG))
     ax[0].set_ylabel(f"$q_{joint + 1}$ [deg]")
     ax[1].set_ylabel(f"$e_{joint + 1}$ [deg]")
     ax[2].set_ylabel(rf"$\tau_{joint + 1}$ [N·m]")
@@ -77,3 +85,15 @@ def plot_runs(results, labels, joint: int = 1, ax=None, title: str | None = None
         ax[0].set_title(title)
     fig.tight_layout()
     return fig
+
+
+#: The angle and error axes stop at the loss criterion's joint range [deg].
+_RANGE_DEG = float(np.degrees(DEFAULT_LOSS.joint_range))
+
+
+def _stop(res) -> float:
+    """When a run stopped [s]: the time its loss was declared, or the sample it diverged at."""
+    if res.status == "lost" and "lost" in res.meta:
+        return float(res.meta["lost"]["t"])
+    every = res.meta.get("record_every", 1)
+    return float(res.t[-1] + every * res.meta["Ts"]) if len(res.t) else 0.0

@@ -18,7 +18,8 @@ from flexexo.scenarios import SCENARIOS, scenario
 
 __all__ = ["claims_table", "numbers_table", "case_figure", "scenarios_table", "rules_table",
            "plausibility_table", "headline", "load_runs", "fmt", "matrix_html", "legend",
-           "EVIDENCE_PAGES", "COLOURS", "download_bundle", "numbers_moved"]
+           "EVIDENCE_PAGES", "COLOURS", "download_bundle", "numbers_moved", "deciders",
+           "candidates_table", "criteria_table", "revised_cells"]
 
 #: The book page that shows each case's evidence (the claims' ``figure`` labels are on it).
 EVIDENCE_PAGES = {"1": "notebooks/11_case1", "2": "notebooks/12_case2", "3": "notebooks/13_case3",

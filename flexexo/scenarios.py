@@ -23,8 +23,8 @@ The ladder's rungs were fixed before any verdict under them was computed.
 
 A second revision, after the ladder's verdicts were seen: its base, the
 printed model with the springs read as 2 N·m/rad, failed the project's own
-plausibility check (the springs wind up 6.3 rad to hold the arm against
-gravity). The base is now chosen by a procedure stated first
+plausibility check (the springs wind up 6.2 rad, almost a full turn, to hold
+the arm against gravity, where the check allows half a turn). The base is now chosen by a procedure stated first
 (:data:`BASE_CANDIDATES`): the candidates in the order of how much of the
 paper's text they contradict, the first that passes every plausibility
 criterion. Read per degree, like Table 2's PID gains, the springs hold the arm
@@ -395,12 +395,15 @@ class Scenario:
 
 
 #: The literal reading of Table 1 with the printed model: the springs at 2 N·m/rad in a
-#: vertical plane. It fails the plausibility check (the springs wind up 6.3 rad, more than
-#: a turn, just to hold the arm), so it is not the ladder's base; it stays as a column.
+#: vertical plane. It fails the plausibility check (the springs wind up 6.2 rad, almost a
+#: full turn, just to hold the arm, where the check allows half a turn), so it is not the
+#: ladder's base; it stays as a column.
 AS_PRINTED = Assumptions()
 
 #: The candidates for the ladder's base, in the order of how much of the paper's text each
-#: contradicts, fixed with their reasons before any verdict under them was computed. The
+#: contradicts. Their order and what each contradicts were fixed before the base was
+#: chosen, but not before every verdict under them had been seen: the first was the old
+#: base, and the third had been seen to reproduce C2-ISTSMC. The order is the text's. The
 #: base is the first that passes every plausibility criterion
 #: (:func:`flexexo.reproduce.plausibility`); a test checks that each candidate before it
 #: fails one. ``(key, assumptions, what it contradicts)``.
@@ -452,7 +455,7 @@ LADDER = (
              "the conditions Eqs. (4)–(9) are derived under, on the first reading of Table 1 "
              "that describes a plausible platform (see BASE_CANDIDATES): Table 1 prints the "
              "spring rate as '2 N.m', a unit without an angle, and read per radian the springs "
-             "wind up more than a turn to hold the arm; a claim that fails here fails with the "
+             "wind up almost a full turn to hold the arm; a claim that fails here fails with the "
              "reproduction's surface (triple pole at −c1^(1/3)), its |s|^½ for Eq. (8) and "
              "explicit Euler sampling, each named in its own column"),
     Scenario("sensing", "+ sensing", "rung", _SENSING,
@@ -507,7 +510,7 @@ SENSITIVITY = (
     Scenario("spring-radian", "spring 2 N·m/rad", "sensitivity", AS_PRINTED,
              "Table 1's spring rate read as 2 N·m/rad instead of 2 N·m per degree",
              "the literal reading, and the ladder's base until it was found to fail the "
-             "plausibility check: the springs wind up over a turn to hold the arm", "designed"),
+             "plausibility check: the springs wind up almost a full turn to hold the arm", "designed"),
     Scenario("horizontal", "horizontal plane", "sensitivity", AS_DESIGNED.replace(plane="horizontal"),
              "g = 0: the arm moves in a horizontal plane",
              "the third candidate for the base (it contradicts the printed G(q)); with the "

@@ -90,3 +90,13 @@ def test_the_old_ladder_is_kept_beside_the_record():
             first.setdefault((r["claim"], r["scenario"]), r["before"])
     for (claim, key), before in first.items():
         assert old["verdicts"][claim][key] == before, (claim, key)
+
+
+def test_findings_name_entries_of_the_errata():
+    """The errata chapter splits ERRATA by FINDINGS: a key that names no entry would hide a
+    finding among the discrepancies of the text."""
+    from flexexo.paper import ERRATA, FINDINGS
+    ids = [e["id"] for e in ERRATA]
+    assert len(ids) == len(set(ids))
+    assert set(FINDINGS) <= set(ids), set(FINDINGS) - set(ids)
+    assert all(FINDINGS[k] for k in FINDINGS)
