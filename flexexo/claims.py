@@ -825,7 +825,7 @@ def judge(spec: ClaimSpec, numbers: list, scenario: str = "") -> Verdict:
         return mk(verdict, text, f"{spec.how} ({RULES['order'].split(':')[0]})", **kw)
     if spec.rule == "event":
         undecided = sum(map(_undecided, values))
-        return mk(verdict, f"in {sum(v is True or v == 1 for v in values)} of {seeds} seeds"
+        return mk(verdict, f"the event in {sum(v is True or v == 1 for v in values)} of {seeds} seeds"
                   + (f", undecided in {undecided}" if undecided else ""), spec.how, **kw)
     med = _median(values)
     sd = _stat(values)[1]

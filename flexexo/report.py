@@ -47,12 +47,14 @@ def claims_table(matrix, case: str | None = None, keys=None) -> str:
     str
         One row per claim: its text, the paper's words and where they are
         printed, and in each column the verdict (bold) and what was
-        measured.
+        measured; a column that fails the plausibility check is marked
+        "⚠ implausible" in its heading.
     """
     keys = list(keys) if keys is not None else [s.key for s in matrix.scenarios if s.kind == "rung"]
     cols = [scenario(k) for k in keys]
-    head = ("| claim | the paper | " + " | ".join(md_cell(s.label) for s in cols) +
-            "\n|---|---|" + "---|" * len(cols) + "\n")
+    label = lambda s: md_cell(s.label) + ("" if matrix.is_plausible(s.key) else " ⚠ implausible")  # noqa: E731
+    head = ("| claim | the paper | " + " | ".join(label(s) for s in cols) +
+            " |\n|---|---|" + "---|" * len(cols) + "\n")
     rows = []
     for c in CLAIMS:
         if case is not None and c.case != case:

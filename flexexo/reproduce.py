@@ -236,7 +236,7 @@ def case_numbers(case: str, runs: dict, a: Assumptions) -> dict:
         ``overshoot_pct`` [% of the step], ``time_to_track_s`` [s]. Case 2:
         ``stable_before_fault``, ``diverged_after_fault``, ``band_deg``
         [deg], ``recovery_s`` [s]; Case 1 also ``reached_band``, whether
-        |e2| ever came within the tracking band. Case 4 (runs that
+        ``|e2|`` ever came within the tracking band. Case 4 (runs that
         finished): ``time_to_track_s`` [s] of the slower joint, per joint (2
         values) ``rmse_deg``, ``steady_error_deg``, ``reversal_error_deg``
         [deg], ``peak_torque_Nm`` and ``peak_torque_net_Nm`` (of ``τ −
