@@ -438,6 +438,8 @@ SENSING_AS_REVISED = AS_PRINTED.replace(
     sensor=Sensor(counts_per_rev=_ENCODERS, velocity=RATE_CANDIDATES["filtered difference (Tf = 2 Ts)"],
                   zero_offset=True),
     tau_max=TORQUE_LIMIT)
+#: :data:`SENSING_AS_REVISED` with the platform's motor friction: the friction rung on which the
+#: integration with friction was revised (``benchmarks/bench_friction.py``).
 FRICTION_AS_REVISED = SENSING_AS_REVISED.replace(friction=PLATFORM_FRICTION)
 
 #: The first study's baseline, exactly as it was run, except that its Case 1
