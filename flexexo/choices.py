@@ -77,7 +77,7 @@ CHOICES = (
            "the time axis of Figures 5–7", FIRST_VERDICTS, SAME_COMMIT),
     Choice(_R + "TS_SWEEP", reproduce.TS_SWEEP, "s", "window",
            "the sample times of the sampling sweep (contribution 3)",
-           "a decade either side of Table 1's 0.01 s, within what a 100 Hz-class loop can run",
+           "from a tenth of Table 1's sample time to twice it",
            FIRST_VERDICTS, SAME_COMMIT),
     Choice(_R + "RMSE_WINDOW", reproduce.RMSE_WINDOW, "s", "window",
            "Case 4's RMS errors and the reversals they are read at",
@@ -219,10 +219,19 @@ def choices_table(kinds=("window", "band", "floor", "limit", "platform")) -> str
     def cell(x):
         return str(x).replace("|", "\\|").replace("\n", " ")
 
-    head = ("| choice | value | what it decides | why | fixed in | after verdicts were seen? |\n"
-            "|---|---|---|---|---|---|\n")
+    short = {SAME_COMMIT: "cannot be checked (set with the first verdicts)",
+             _AFTER_FIRST: "yes: set after the first verdicts",
+             _THIS_REVISION: "yes: set after the ladder's verdicts"}
+
+    def moved(c):
+        if not c.moved:
+            return "no"
+        return short.get(c.moved, "yes: " + c.moved)
+
+    head = ("| choice | value | what it decides | why | fixed in | set or moved after verdicts "
+            "were seen? |\n|---|---|---|---|---|---|\n")
     rows = [f"| `{c.name.split('.')[-1] if '(' not in c.name else c.name}` | "
             f"{cell(c.value)}{' ' + c.unit if c.unit else ''} | {cell(c.what)} | {cell(c.reason)} "
-            f"| {c.fixed_in} | {cell(c.moved) or 'no: fixed before'} |"
+            f"| {c.fixed_in} | {cell(moved(c))} |"
             for c in CHOICES if c.kind in kinds]
     return head + "\n".join(rows)
