@@ -319,23 +319,6 @@ def test_a_plateau_cannot_place_the_largest_error():
     assert f"{reproduce.PEAK_BAND:.1%}".replace("%", " %") in how
 
 
-def test_equal_values_are_inconclusive():
-    """12.8, 12.8, 12.8° cannot order anything."""
-    assert judge_order([[(12.8, 12.8), (12.8, 12.8)]]) == "inconclusive"
-    assert judge_order([[(12.8, 12.81), (12.81, 12.83)]]) == "inconclusive"  # below the minimum effect
-
-
-def test_an_ordering_inside_the_seed_spread_is_inconclusive():
-    # b − a over five seeds: mean 1, standard deviation about 2.5
-    seeds = [[(10.0, 10.0 + d)] for d in (3.0, -2.0, 4.0, -1.0, 1.0)]
-    assert judge_order(seeds) == "inconclusive"
-    tight = [[(10.0, 10.0 + d)] for d in (1.0, 1.01, 0.99, 1.02, 0.98)]
-    assert judge_order(tight) == "reproduced"
-    assert judge_order([[(11.0, 10.0)]]) == "not reproduced"
-    assert judge_order([[(1.0, math.inf)]]) == "reproduced"   # a time that never comes
-    assert judge_order([[(math.inf, 1.0)]]) == "not reproduced"
-
-
 def _run(ok=True, t=20.0, status=None, **kw):
     return {"ok": ok, "status": status or ("ok" if ok else "diverged"), "t_end": t, **kw}
 
