@@ -16,7 +16,7 @@ process:
 * python-control's discrete interconnection (skipped with a message when
   python-control is missing);
 * ``simulate_batch`` of perturbed plants on both cores, returning a summary,
-  and in this process alone (its plants run ``flexexo.lanes.LANES`` at a time
+  and in this process alone (its plants run ``flexexo.sim.lanes.LANES`` at a time
   on the vector lanes; its runs must equal single runs bit for bit). Each
   batch is timed three times and the best is kept, as the single runs are;
   the C reference is timed again beside the batches, so that the batch's

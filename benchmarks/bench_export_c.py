@@ -23,7 +23,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from flexexo import export, reproduce, scenarios
+from flexexo import export
+from flexexo.reproduction import reproduce, scenarios
 
 TARGET_STEP_S = 1e-3   # the sample period of a 1 kHz loop
 REPEATS = 50

@@ -1,7 +1,7 @@
 """Accuracy and cost of the integration between samples when the motors have friction.
 
 Every run is the friction rung as it was when the integration was revised
-(``flexexo.scenarios.FRICTION_AS_REVISED``: Table 1's springs read per radian,
+(``flexexo.reproduction.scenarios.FRICTION_AS_REVISED``: Table 1's springs read per radian,
 the platform's encoders with filtered-difference rates and zero offsets, the
 30 N·m drive limit and ``PLATFORM_FRICTION`` on both motors, seed 0), with Table 2's ISTSMC and STSMC, on Case 4's sines
 ``q_r = (−0.26, 0.35)·sin(0.5 t)`` rad and on Case 1's step, for 20 s at
@@ -26,12 +26,12 @@ one process:
   integration, part by about 1e-3 rad), so ``e20`` is printed beside that
   floor and judged by nothing;
 * ``replay``: the open-loop replay of the reference's first 5 s of torques
-  (:func:`flexexo.simulation.integrate_zoh`, as the test suite measures the
+  (:func:`flexexo.sim.sample_graph.integrate_zoh`, as the test suite measures the
   integration) against the reference's states, largest error over the full
   state [rad, rad/s];
 * ``sample``: the largest one-sample error over the 20 s: each sample
   integrated from the reference's state under its torque
-  (:func:`flexexo.sample_graph.zoh_step`) against the reference's next state,
+  (:func:`flexexo.sim.sample_graph.zoh_step`) against the reference's next state,
   full state [rad, rad/s];
 * the plant evaluations per sample and the time of a warm compiled 20-s run
   of ISTSMC on the sines, as a ratio to the same loop without friction (the
@@ -69,7 +69,7 @@ evaluation than classical Runge–Kutta, as was RK4 with step doubling
 because of their first call: the engine flattened their loop into one C
 function, whose first call took several seconds against about one and whose
 batch build took minutes. The engine now flattens no graph above
-``flexexo.engine._FLATTEN_MAX`` instructions, so neither loop is flattened;
+``flexexo.sim.engine._FLATTEN_MAX`` instructions, so neither loop is flattened;
 the eighth-order steps then became the default with friction (the assumptions
 chapter tells that revision and keeps the numbers it moved).
 
@@ -92,9 +92,9 @@ import casadi as ca
 import numpy as np
 
 import flexexo as fx
-from flexexo import scenarios
-from flexexo.sample_graph import DEFAULT_SUBSTEPS, INTEGRATOR_SUBSTEPS, zoh_step
-from flexexo.simulation import integrate_zoh
+from flexexo.reproduction import scenarios
+from flexexo.sim.sample_graph import DEFAULT_SUBSTEPS, INTEGRATOR_SUBSTEPS, zoh_step
+from flexexo.sim.sample_graph import integrate_zoh
 
 #: The eighth-order friction run at most this many times the same run without friction.
 TARGET_VS_SMOOTH = 10.0
@@ -153,7 +153,7 @@ def _one_sample_errors(res, integrator, steps):
 _FIRST_CALL = """
 import sys, time
 import flexexo as fx
-from flexexo import scenarios
+from flexexo.reproduction import scenarios
 a = scenarios.FRICTION_AS_REVISED
 t0 = time.perf_counter()
 fx.simulate(a.plant(), a.istsmc(), scenarios.sine_reference(), 0.1,

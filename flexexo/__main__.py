@@ -171,7 +171,7 @@ def _build_parser():
                      help="output folder, created if missing (default ./reproduction)")
     rep.add_argument("--scenarios", default=None, metavar="KEYS",
                      help="comma-separated scenario keys to run (default: all; "
-                          "see flexexo.scenarios.SCENARIOS)")
+                          "see flexexo.reproduction.scenarios.SCENARIOS)")
     rep.add_argument("--workers", type=int, default=None, help="processes (default: one per CPU)")
     rep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     rep.add_argument("--snapshot", default=None, metavar="PATH",
@@ -357,8 +357,8 @@ def _simulate(args) -> int:
     import matplotlib
     matplotlib.use("Agg")
     import flexexo as fx
-    from flexexo import metrics
-    from flexexo.plots import plot_runs
+    from flexexo.analysis import metrics
+    from flexexo.sim.plots import plot_runs
 
     p = fx.Params.paper(plane=args.plane)
     gains = {"lam": "--lam", "k1": "--k1", "k2": "--k2", "Ts": "--Ts"}
@@ -444,7 +444,7 @@ def _simulate(args) -> int:
 
 
 def _reproduce(args) -> int:
-    from flexexo import reproduce, scenarios
+    from flexexo.reproduction import reproduce, scenarios
 
     with _bad_input("--scenarios"):
         cols = (scenarios.SCENARIOS if args.scenarios is None else

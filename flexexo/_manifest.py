@@ -1,6 +1,6 @@
 """Manifests of the files a command wrote, so that it never overwrites what it did not write.
 
-A writer (:func:`flexexo.reproduce.run_all`, :func:`flexexo.export.export_c`) lists every file
+A writer (:func:`flexexo.reproduction.reproduce.run_all`, :func:`flexexo.export.export_c`) lists every file
 it wrote in its folder, with its SHA-256, in :data:`MANIFEST`. A later run writes into a folder
 only if it is empty or holds that writer's manifest and nothing but the files listed there,
 unchanged; anything else (a user's file at the top or nested, a listed file edited since, a
@@ -16,6 +16,7 @@ import os
 import tempfile
 from pathlib import Path
 
+from flexexo._version import __version__
 from flexexo import _compile
 
 #: The file in which a writer lists every file it wrote in its folder, with its SHA-256.
@@ -43,8 +44,6 @@ def write(folder: Path, writer: str, listed: dict | None = None, **extra) -> Non
     ``extra`` entries (JSON values) are stored beside ``writer``, the version and the files.
     The manifest is replaced whole (a reader never sees half of it) and is mode 0644.
     """
-    from flexexo import __version__
-
     payload = {"writer": writer, "version": __version__, **extra,
                "files": files(folder) if listed is None else dict(sorted(listed.items()))}
     write_text(Path(folder) / MANIFEST, json.dumps(payload, indent=1) + "\n")

@@ -6,7 +6,7 @@ types them again.
 """
 from __future__ import annotations
 
-from flexexo.params import TABLE1
+from flexexo.model.params import TABLE1
 
 __all__ = ["TABLE1", "TABLE2", "ERRATA", "FINDINGS", "SEVERITY", "surface_gains", "FAST_SURFACE_TIME",
            "CASE4_REVERSALS_PRINTED"]

@@ -5,7 +5,7 @@ integration with friction*), runs with motor friction took 80 classical
 Runge–Kutta steps per sample; they now take 9 eighth-order steps. This script
 reruns every friction scenario, every seed, with the old steps
 (``Assumptions.integrator = "rk4"``, whose default step count with friction is
-80) and writes their numbers, as :func:`flexexo.reproduce.run_scenario` gives
+80) and writes their numbers, as :func:`flexexo.reproduction.reproduce.run_scenario` gives
 them, to ``book/data/friction_rk4x80_numbers.json``. The chapter judges them
 with the current rules beside the current numbers. The test suite reruns one
 scenario and seed and checks the file.
@@ -20,7 +20,8 @@ import json
 import multiprocessing
 from pathlib import Path
 
-from flexexo import reproduce, sample_graph, scenarios
+from flexexo.reproduction import reproduce, scenarios
+from flexexo.sim import sample_graph
 
 OUT = Path(__file__).resolve().parent.parent / "book" / "data" / "friction_rk4x80_numbers.json"
 #: The integration the friction scenarios had before the revision.

@@ -1,6 +1,6 @@
 """Which verdicts depend on a choice that was moved after verdicts were seen.
 
-Each entry of ``flexexo.choices.CHOICES`` whose ``moved`` is set was fixed or changed
+Each entry of ``flexexo.reproduction.choices.CHOICES`` whose ``moved`` is set was fixed or changed
 after some verdict under it had been seen. For the ones that can be put back alone
 (``REVERTS`` below), this script reruns the reproduction, or rejudges its numbers, with
 the old value, and lists every cell whose verdict differs from the current one. The
@@ -16,8 +16,8 @@ import json
 import tempfile
 from pathlib import Path
 
-from flexexo import claims, reproduce
-from flexexo.scenarios import SCENARIOS
+from flexexo.reproduction import claims, reproduce
+from flexexo.reproduction.scenarios import SCENARIOS
 
 OUT = Path(__file__).resolve().parent.parent / "book" / "data" / "verdict_revisions.json"
 

@@ -92,7 +92,7 @@ def test_api_reference_lists_every_public_name(built_book):
     def attr(dotted, name):
         try:
             return getattr(importlib.import_module(dotted), name, None)
-        except ImportError:  # a class path such as flexexo.controllers.PID
+        except ImportError:  # a class path such as flexexo.control.pid.PID
             return None
 
     missing = []
@@ -105,7 +105,7 @@ def test_api_reference_lists_every_public_name(built_book):
             if f"{mod}.{name}" not in documented and not elsewhere:
                 missing.append(f"{mod}.{name}")
     assert not missing, f"not in the API reference: {missing}"
-    assert "py:function" in inv and "flexexo.simulation.simulate" in inv["py:function"]
+    assert "py:function" in inv and "flexexo.sim.simulation.simulate" in inv["py:function"]
 
 
 def test_executed_chapters_carry_outputs(built_book):

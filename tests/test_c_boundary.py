@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 import flexexo as fx
-from flexexo import _compile, engine, layouts, simulation
+from flexexo import _compile
+from flexexo.sim import engine, layouts, simulation
 
 needs_cc = pytest.mark.skipif(_compile.find_compiler() is None, reason="no C compiler")
 COMPILE = [pytest.param(True, marks=needs_cc, id="compiled"), pytest.param(False, id="vm")]

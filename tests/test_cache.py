@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 import flexexo as fx
-from flexexo import _compile, simulation
+from flexexo import _compile
+from flexexo.sim import simulation
 
 #: The compiled library and the VM run the same graph.
 TOL = 1e-9

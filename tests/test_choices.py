@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexexo import choices, claims, reproduce
+from flexexo.reproduction import choices, claims, reproduce
 
 ROOT = Path(__file__).resolve().parent.parent
 REVISIONS = ROOT / "book" / "data" / "verdict_revisions.json"
@@ -32,7 +32,7 @@ def test_every_numeric_constant_the_verdicts_read_is_dated(module):
     for name, val in _numeric_constants(module):
         if name in FROM_THE_PAPER:
             continue
-        assert name in dated, f"{module.__name__}.{name} is not in flexexo.choices.CHOICES"
+        assert name in dated, f"{module.__name__}.{name} is not in flexexo.reproduction.choices.CHOICES"
         got = dated[name].value
         assert np.allclose(np.ravel(got), np.ravel(val), rtol=1e-4), (name, got, val)
 

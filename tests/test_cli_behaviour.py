@@ -100,7 +100,7 @@ def test_out_is_checked_before_the_simulation(tmp_path, monkeypatch, capsys):
 
 
 def test_reproduce_checks_out_before_running(tmp_path, monkeypatch, capsys):
-    from flexexo import reproduce
+    from flexexo.reproduction import reproduce
 
     def never(*args, **kwargs):
         raise AssertionError("run_all ran before --out was checked")
@@ -114,7 +114,7 @@ def test_reproduce_checks_out_before_running(tmp_path, monkeypatch, capsys):
 
 
 def test_reproduce_refuses_non_positive_workers(tmp_path, monkeypatch, capsys):
-    from flexexo import reproduce
+    from flexexo.reproduction import reproduce
 
     monkeypatch.setattr(reproduce, "run_all", lambda *a, **k: pytest.fail("run_all ran"))
     assert cli.main(["reproduce", "--out", str(tmp_path / "r"), "--workers", "0"]) == 2

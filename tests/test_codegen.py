@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import flexexo
-from flexexo import _compile, codegen
+from flexexo import _compile
+from flexexo.model import codegen
 
 
 def test_generated_equals_symbolic_at_random_states():
@@ -24,7 +25,7 @@ def test_regeneration_matches_committed_files(tmp_path):
         if new != old:
             first = next(i for i, (a, b) in enumerate(zip(new, old)) if a != b) if len(new) == len(old) else min(len(new), len(old))
             pytest.fail(f"{path.name} differs from the committed file at character {first}; "
-                        "run `python -m flexexo.codegen` and commit the result")
+                        "run `python -m flexexo.model.codegen` and commit the result")
 
 
 def test_generated_files_carry_the_header():
@@ -42,12 +43,12 @@ def test_import_needs_neither_sympy_nor_compiler():
 
 
 def test_compiled_c_agrees_with_serialized(tmp_path, rng):
-    lib = flexexo.model.compile_generated_c(cache_dir=tmp_path)
+    lib = flexexo.model.dynamics.compile_generated_c(cache_dir=tmp_path)
     if lib is None:
         pytest.skip("no C compiler on this machine")
     x, p = codegen.random_states(50, seed=5)
     for name in ("plant_rhs", "mass_matrix", "linearization", "equivalent_control"):
-        ext, ser = flexexo.model.compiled_function(name, lib), flexexo.casadi_function(name)
+        ext, ser = flexexo.model.dynamics.compiled_function(name, lib), flexexo.casadi_function(name)
         for k in range(50):
             args = [x[k] if ser.name_in(i) == "x" else p[k] if ser.name_in(i) == "p"
                     else rng.uniform(-1, 1, ser.size1_in(i)) for i in range(ser.n_in())]
@@ -59,10 +60,10 @@ def test_compiled_c_agrees_with_serialized(tmp_path, rng):
 
 @pytest.mark.parametrize("fault", ["replaced", "hash record missing", "group-writable"])
 def test_compiled_function_refuses_a_library_it_cannot_vouch_for(tmp_path, fault):
-    lib = flexexo.model.compile_generated_c(cache_dir=tmp_path)
+    lib = flexexo.model.dynamics.compile_generated_c(cache_dir=tmp_path)
     if lib is None:
         pytest.skip("no C compiler on this machine")
-    flexexo.model.compiled_function("plant_rhs", lib)  # the library as built loads
+    flexexo.model.dynamics.compiled_function("plant_rhs", lib)  # the library as built loads
     if fault == "replaced":
         data = bytearray(lib.read_bytes())
         data[-1] ^= 1
@@ -72,12 +73,12 @@ def test_compiled_function_refuses_a_library_it_cannot_vouch_for(tmp_path, fault
     else:
         lib.chmod(0o775)
     with pytest.raises(ValueError, match=r"^library: expected a library made by compile_generated_c"):
-        flexexo.model.compiled_function("plant_rhs", lib)
+        flexexo.model.dynamics.compiled_function("plant_rhs", lib)
 
 
 def test_missing_compiler_falls_back(monkeypatch, tmp_path):
     monkeypatch.setattr(_compile, "find_compiler", lambda: None)
-    assert flexexo.model.compile_generated_c(cache_dir=tmp_path) is None
+    assert flexexo.model.dynamics.compile_generated_c(cache_dir=tmp_path) is None
     assert list(tmp_path.iterdir()) == []
 
 

@@ -207,7 +207,7 @@ def test_one_compiled_loop_serves_every_sample_time(paper_params, kind):
     """Ts is a run-time input (the law's last constant, read by the law, the rate
     estimator and the integration): runs at three sample times compile one loop, and each
     gives bit for bit what the Python loop gives at its own Ts (where Ts is a float)."""
-    from flexexo import simulation
+    from flexexo.sim import simulation
 
     ref = fx.Reference(fx.Sine(-0.26, 0.5), fx.Sine(0.35, 0.5))
     sensor = fx.Sensor(counts_per_rev=65536, velocity="difference")
@@ -236,7 +236,7 @@ def test_one_compiled_loop_serves_every_lambda_of_the_explicit_law(paper_params)
     """λ and p are run-time inputs of the explicit law: a sweep over λ compiles one loop,
     and each run's integral state follows z⁺ = z − Ts·k2·⌈s⌋^(1+2λ) of its own λ (computed
     here in numpy from the recorded s and z)."""
-    from flexexo import simulation
+    from flexexo.sim import simulation
 
     ref = fx.Reference(fx.Sine(-0.26, 0.5), fx.Sine(0.35, 0.5))
     lams = (-0.45, -0.3, -0.1)

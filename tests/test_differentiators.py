@@ -13,7 +13,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from flexexo.differentiators import (LEVANT_LAMBDAS, FilteredDifference, LevantDifferentiator,
+from flexexo.control.differentiators import (LEVANT_LAMBDAS, FilteredDifference, LevantDifferentiator,
                                      estimate)
 
 
@@ -360,7 +360,7 @@ def test_estimators_are_frozen_and_state_length_checked():
 def test_per_channel_bounds_equal_separate_differentiators():
     """L as a tuple runs each channel with its own bound, on both the numpy and CasADi paths."""
     import casadi as ca
-    from flexexo.differentiators import LevantDifferentiator, estimate
+    from flexexo.control.differentiators import LevantDifferentiator, estimate
 
     t = np.arange(0.0, 5.0, 0.01)
     y = np.column_stack([np.sin(t), 3 * np.sin(2 * t)])

@@ -1,6 +1,6 @@
 """The implicit discretizations of the sliding-mode law: their defining properties.
 
-On the scalar sliding dynamics (``flexexo.sampling``, exact between samples):
+On the scalar sliding dynamics (``flexexo.analysis.sampling``, exact between samples):
 without perturbation the implicit laws land ``s`` on zero in finitely many
 samples and keep it there, where explicit Euler chatters with an amplitude
 of order ``Ts²``; the proper law rejects a constant perturbation exactly and
@@ -21,10 +21,10 @@ import numpy as np
 import pytest
 
 import flexexo as fx
-from flexexo import discretization as dz
-from flexexo import metrics, sampling
+from flexexo.control import discretization as dz
+from flexexo.analysis import metrics, sampling
 from flexexo.paper import TABLE2
-from flexexo.scenarios import sine_reference
+from flexexo.reproduction.scenarios import sine_reference
 
 K1, K2 = TABLE2["stsmc"]["k1"], TABLE2["stsmc"]["k2"]
 EPS = np.finfo(float).eps
@@ -283,6 +283,6 @@ def test_public_docstrings_document_their_parameters():
     finally:
         del sys.modules[spec.name]
     problems = [pr for name in dz.__all__ if callable(getattr(dz, name))
-                for pr in checks.check_function(getattr(dz, name), f"flexexo.discretization.{name}")]
+                for pr in checks.check_function(getattr(dz, name), f"flexexo.control.discretization.{name}")]
     assert not problems, "\n".join(problems)
     assert math.isclose(dz.NEWTON_ITERATIONS, 8)

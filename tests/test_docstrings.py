@@ -38,10 +38,26 @@ import re
 
 import pytest
 
-MODULES = ("params", "model", "references", "controllers", "differentiators", "simulation",
-           "disturbances", "sensors", "results", "sample_graph", "engine", "layouts", "batch",
-           "metrics", "lyapunov", "plots", "paper", "pid_scan", "scenarios", "claims",
-           "reproduce", "report", "symbolic", "codegen", "sampling", "export", "discretization")
+def _public_modules() -> tuple[str, ...]:
+    """Every public module of the package, found by walking it (no list to forget a module in).
+
+    Private modules (a leading ``_``), the generated code, the command line and
+    the subpackages' faces (which only hand names on) are left out.
+    """
+    import pkgutil
+
+    import flexexo
+
+    found = []
+    for info in pkgutil.walk_packages(flexexo.__path__, "flexexo."):
+        parts = info.name.split(".")
+        if info.ispkg or any(p.startswith("_") for p in parts) or "generated" in parts:
+            continue
+        found.append(info.name)
+    return tuple(sorted(found))
+
+
+MODULES = _public_modules()
 
 PARAMETER_SECTIONS = ("Parameters", "Other Parameters")
 RETURN_SECTIONS = ("Returns", "Yields")
@@ -208,7 +224,7 @@ def _collect():
     """``(id, kind, object, owner)`` for every object to check, each once."""
     items, seen = [], set()
     for modname in MODULES:
-        mod = importlib.import_module(f"flexexo.{modname}")
+        mod = importlib.import_module(modname)
         for name in public_names(mod):
             obj = getattr(mod, name)
             if inspect.isclass(obj) and _in_flexexo(obj):
@@ -243,8 +259,9 @@ def test_docstring_documents_parameters(label, kind, obj, owner):
 
 def test_every_module_contributes():
     """Each listed module imports and has something public to check."""
-    modules = {label.split(".")[1] for label, *_ in ITEMS}
-    assert modules == set(MODULES)
+    modules = {obj.__module__ for _, _, obj, _ in ITEMS}
+    assert len(MODULES) >= 30 and "flexexo.sim.simulation" in MODULES
+    assert modules == set(MODULES), sorted(set(MODULES) - modules)
 
 
 # --------------------------------------------------------------------------- the checker itself

@@ -17,7 +17,9 @@ import numpy as np
 import pytest
 
 import flexexo as fx
-from flexexo import export, reproduce, scenarios
+from flexexo import _manifest, export
+from flexexo.export import interface as export_interface
+from flexexo.reproduction import reproduce, scenarios
 
 ROOT = Path(__file__).resolve().parent.parent
 cli = importlib.import_module("flexexo.__main__")
@@ -213,7 +215,7 @@ def test_only_the_interface_is_exported(cc, exports, tmp_path):
 def test_the_header_documents_every_input_and_output(exports):
     for name, exp in exports.items():
         text = exp.header.read_text()
-        law = fx.scenarios.AS_DESIGNED.controllers()[name].law
+        law = scenarios.AS_DESIGNED.controllers()[name].law
         U = exp.name.upper()
         sizes = {"N_STATE": law.size1_in(0), "N_Y": law.size1_in(1), "N_R": law.size1_in(2),
                  "N_K": law.size1_in(3), "N_TAU": law.size1_out(0), "N_DIAG": law.size1_out(2)}
@@ -307,7 +309,7 @@ def test_initial_state_is_mirrored(paper_params, rng):
     p = paper_params
     for ctrl in (fx.PID.paper(), fx.PID.paper(feedback="motor", model=p), fx.ISTSMC.paper(p)):
         k = ctrl.constants()
-        S = export._initial_state_selection(ctrl, ctrl.law, k, rng)
+        S = export_interface._initial_state_selection(ctrl, ctrl.law, k, rng)
         assert set(np.unique(S)) <= {0.0, 1.0}
         y, r = rng.uniform(-1, 1, 8), rng.uniform(-1, 1, 10)
         d = np.array(ctrl.law(np.zeros(ctrl.n_state), y, r, k)[2]).ravel()
@@ -504,7 +506,7 @@ def _rebuilt(ctrl, k):
     What the Python constructor accepts, read back from a constants vector: the oracle the C
     init must agree with (plus its one rule of its own: Ts equal to the build's).
     """
-    n = len(fx.params.PARAM_NAMES)
+    n = len(fx.PARAM_NAMES)
     k = [float(x) for x in k]
     try:
         if isinstance(ctrl, fx.PID):
@@ -574,7 +576,7 @@ def test_init_refusals_return_their_documented_codes(cc, paper_params, tmp_path)
     ctrl = fx.ISTSMC.paper(paper_params)
     exp = export.export_c(ctrl, tmp_path / "i", params="struct")
     k = ctrl.constants()
-    n = len(fx.params.PARAM_NAMES)
+    n = len(fx.PARAM_NAMES)
     at = {"k1": 3, "k2": 4, "m1": 5, "lam": 5 + n, "p": 6 + n, "Ts": len(k) - 1}
 
     def with_(**changes):
@@ -718,7 +720,7 @@ def test_cli_refuses_a_folder_with_a_users_file(tmp_path):
 def test_an_export_stopped_halfway_leaves_a_folder_it_exports_into_again(paper_params, tmp_path,
                                                                           monkeypatch):
     exp = export.export_c(fx.ISTSMC.paper(paper_params), tmp_path / "e")
-    real, written = export._manifest.write_text, []
+    real, written = _manifest.write_text, []
 
     def stop_after_one(path, text, encoding="utf-8"):  # the manifest, one file, then stop
         if path.name != "manifest.json":
@@ -727,7 +729,7 @@ def test_an_export_stopped_halfway_leaves_a_folder_it_exports_into_again(paper_p
             written.append(path.name)
         return real(path, text, encoding)
 
-    monkeypatch.setattr(export._manifest, "write_text", stop_after_one)
+    monkeypatch.setattr(_manifest, "write_text", stop_after_one)
     with pytest.raises(KeyboardInterrupt):
         export.export_c(fx.ISTSMC.paper(paper_params, lam=-0.2), exp.folder)
     monkeypatch.undo()

@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 
 import flexexo as fx
-from flexexo import sample_graph as sg
-from flexexo import scenarios
-from flexexo.model import casadi_function
-from flexexo.simulation import integrate_zoh
+from flexexo.sim import sample_graph as sg
+from flexexo.reproduction import scenarios
+from flexexo.model.dynamics import casadi_function
+from flexexo.sim.sample_graph import integrate_zoh
 
 #: rad: the eighth-order steps' largest joint-angle error over a 5-s friction run, against the reference.
 ACCURACY = 1e-9

@@ -168,7 +168,7 @@ def test_plot_runs_of_no_run_rejected():
     """max() of no run raised its own ValueError, naming nothing; now no figure is made either."""
     import matplotlib.pyplot as plt
 
-    from flexexo.plots import plot_runs
+    from flexexo.sim.plots import plot_runs
 
     before = plt.get_fignums()
     with pytest.raises(ValueError, match=r"^results: expected at least one SimulationResult, got none"):
@@ -178,7 +178,7 @@ def test_plot_runs_of_no_run_rejected():
 
 def test_plot_runs_with_a_label_missing_rejected():
     """zip() dropped the runs without a label from the figure."""
-    from flexexo.plots import plot_runs
+    from flexexo.sim.plots import plot_runs
 
     runs = [object(), object()]  # refused before any run is looked at
     with pytest.raises(ValueError, match=r"^labels: expected one label per run \(2\), got 1"):
@@ -234,10 +234,10 @@ def test_valid_neighbours_give_the_expected_values():
 
 def test_case_figures_mark_the_papers_values_from_the_claims():
     """The marks come from the claims and the fault time, not from numbers typed again."""
-    from flexexo import report
-    from flexexo.claims import CLAIMS
+    from flexexo.reproduction import report
+    from flexexo.reproduction.claims import CLAIMS
     from flexexo.paper import CASE4_REVERSALS_PRINTED
-    from flexexo.reproduce import FAULT_TIME
+    from flexexo.reproduction.reproduce import FAULT_TIME
 
     paper = {c.id: c.paper for c in CLAIMS}
     times = lambda marks: sorted(v for _, axis, v, _ in marks if axis == "t")  # noqa: E731
@@ -253,7 +253,7 @@ def test_case_figures_mark_the_papers_values_from_the_claims():
 def test_a_run_that_stopped_is_marked_where_it_stopped():
     import matplotlib
     matplotlib.use("Agg")
-    from flexexo.plots import plot_runs
+    from flexexo.sim.plots import plot_runs
 
     p = fx.Params.paper()
     ref = fx.Reference(fx.Sine(-0.26, 0.5), fx.Sine(0.35, 0.5))

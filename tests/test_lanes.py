@@ -1,6 +1,6 @@
-"""A batch's plants side by side (:mod:`flexexo.lanes`): the same floats as single runs.
+"""A batch's plants side by side (:mod:`flexexo.sim.lanes`): the same floats as single runs.
 
-* The model's sine and cosine (:mod:`flexexo.trig`) agree with libm's (numpy's)
+* The model's sine and cosine (:mod:`flexexo.model.trig`) agree with libm's (numpy's)
   to two units in the last place for ``|x| ≤ 2¹⁹·π``, and give the same float on
   CasADi's VM, in scalar C and on vector lanes; so compiled runs equal the VM's
   and the Python loop's, even where runs are chaotic.
@@ -23,7 +23,9 @@ import numpy as np
 import pytest
 
 import flexexo as fx
-from flexexo import _compile, engine, lanes, simulation, trig
+from flexexo import _compile
+from flexexo.sim import engine, lanes, simulation
+from flexexo.model import trig
 
 pytestmark = pytest.mark.skipif(_compile.find_compiler() is None, reason="no C compiler")
 
@@ -127,14 +129,14 @@ def test_the_model_reduces_each_distinct_angle_once():
     """The arm's trigonometry has three angles, q1, q2 and q1 + q2 (the model's sines and
     cosines of one angle share their reduction): the plant takes three reductions, the
     mass matrix one (cos q2)."""
-    from flexexo.model import casadi_function
+    from flexexo.model.dynamics import casadi_function
     assert _count(casadi_function("plant_rhs"), ca.OP_FLOOR) == 2 * 3
     assert _count(casadi_function("equivalent_control"), ca.OP_FLOOR) == 2 * 3
     assert _count(casadi_function("mass_matrix"), ca.OP_FLOOR) == 2 * 1
 
 
 def test_generated_model_has_no_libm_trigonometry():
-    src = (Path(fx.__file__).parent / "generated" / "model.c").read_text()
+    src = (Path(fx.__file__).parent / "model" / "generated" / "model.c").read_text()
     assert not re.search(r"\b(sin|cos)\(", src)
 
 
@@ -408,7 +410,7 @@ def test_a_summarys_view_keeps_only_its_own_run():
     roots = []
     for i, (x_end, plant) in enumerate(zip(got, plants)):
         alone = fx.simulate(plant, fx.STSMC.paper(p), SINES, 1.0)  # some are lost, and stop early
-        record = len(alone.t) * fx.layouts.RECORD.size * 8
+        record = len(alone.t) * fx.sim.layouts.RECORD.size * 8
         np.testing.assert_array_equal(x_end, alone.x[-1])
         root = x_end
         while root.base is not None:

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import flexexo as fx
-from flexexo.loss import DEFAULT_LOSS, LossCriterion, first_loss, loss_measures
-from flexexo.scenarios import sine_reference
+from flexexo.sim.loss import DEFAULT_LOSS, LossCriterion, first_loss, loss_measures
+from flexexo.reproduction.scenarios import sine_reference
 
 TS = 0.01
 
@@ -126,7 +126,7 @@ def test_simulate_refuses_a_loss_that_is_not_a_criterion(losing_setup):
 
 def test_a_run_lost_before_it_leaves_the_numerical_bounds_is_lost_then():
     """The earliest event decides: an arm lost by 4.5 s is lost then, not diverged at 15 s."""
-    from flexexo.scenarios import scenario
+    from flexexo.reproduction.scenarios import scenario
     a = scenario("distributed").assumptions
     ref = sine_reference()
     kwargs = dict(x0=a.start(ref, 0), **a.sim_kwargs(0))

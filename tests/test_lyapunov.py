@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from flexexo import lyapunov as L
+from flexexo.analysis import lyapunov as L
 
 K1, K2 = 40.0, 200.0
 DEGREE_TOL = 1e-9

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from flexexo import metrics
+from flexexo.analysis import metrics
 
 t = np.linspace(0, 10, 10001)
 

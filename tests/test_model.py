@@ -10,7 +10,7 @@ ENERGY_RTOL = 1e-8
 
 #: Table 1 of Zhang, Zhang and Sun, "An Improved Super-Twisting Sliding Mode for Flexible
 #: Upper-Limb Exoskeleton", Actuators 2023, 12(1), 32, typed here from the paper, independently
-#: of flexexo.params.TABLE1, in SI units: spring rate (printed "2 N.m", read as N·m/rad),
+#: of flexexo.model.params.TABLE1, in SI units: spring rate (printed "2 N.m", read as N·m/rad),
 #: motor inertias J [kg·m²], joint masses m [kg], lengths l [m], joint moments of inertia
 #: [kg·m²] and the sampling time [s].
 PAPER_TABLE1 = {"spring_rate": 2, "J1": 1.42e-2, "J2": 1.08e-2, "m1": 1.8, "m2": 1.1,
@@ -139,7 +139,7 @@ def test_params_type_checked():
 def test_jacobians_match_finite_differences(paper_params, rng):
     x = rng.normal(0, 0.5, 8)
     tau = rng.normal(0, 1.0, 2)
-    A, B = flexexo.model.jacobians(x, tau, paper_params)
+    A, B = flexexo.model.dynamics.jacobians(x, tau, paper_params)
     h = 1e-6
     for j in range(8):
         e = np.zeros(8)
@@ -159,10 +159,10 @@ def test_state_space_in_python_control(paper_params):
     control = pytest.importorskip("control")
     p = paper_params.replace(g=0.0)
     x0 = flexexo.rest_state([0.0, 0.0], p)
-    sys = flexexo.model.state_space(x0, [0.0, 0.0], p)
+    sys = flexexo.model.dynamics.state_space(x0, [0.0, 0.0], p)
     assert isinstance(sys, control.StateSpace)
     assert sys.input_labels == ["tau1", "tau2"] and sys.output_labels == ["q1", "q2"]
-    A, _ = flexexo.model.jacobians(x0, [0.0, 0.0], p)
+    A, _ = flexexo.model.dynamics.jacobians(x0, [0.0, 0.0], p)
     np.testing.assert_allclose(np.sort_complex(sys.poles()), np.sort_complex(np.linalg.eigvals(A)))
     assert np.all(sys.poles().real <= 1e-9)  # a passive arm: no unstable pole
 
@@ -170,6 +170,6 @@ def test_state_space_in_python_control(paper_params):
 def test_every_parameter_is_described_with_its_unit_and_source():
     import dataclasses
 
-    from flexexo.params import PARAM_INFO, PARAM_NAMES, Params
+    from flexexo.model.params import PARAM_INFO, PARAM_NAMES, Params
     assert tuple(PARAM_INFO) == PARAM_NAMES == tuple(f.name for f in dataclasses.fields(Params))
     assert all(len(v) == 3 and all(isinstance(x, str) and x for x in v) for v in PARAM_INFO.values())

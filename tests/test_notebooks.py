@@ -108,7 +108,7 @@ def _private_uses(code: str) -> list:
 def test_the_private_name_checker_works():
     assert _private_uses("from flexexo import reproduce\nreproduce._clean(1)") == ["reproduce._clean"]
     assert _private_uses("import flexexo as fx\nfx.simulation._rk4") == ["fx.simulation._rk4"]
-    assert _private_uses("from flexexo.simulation import _rk4") == ["flexexo.simulation._rk4"]
+    assert _private_uses("from flexexo.sim.simulation import _rk4") == ["flexexo.sim.simulation._rk4"]
     assert _private_uses("import flexexo as fx\nfx.simulate") == []
 
 

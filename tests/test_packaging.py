@@ -137,8 +137,8 @@ def test_wheel_contents(wheel):
     with zipfile.ZipFile(wheel) as z:
         names = z.namelist()
         info = f"flexexo-{VERSION}.dist-info"
-        assert "flexexo/generated/model.json" in names and "flexexo/generated/model.c" in names
-        json.loads(z.read("flexexo/generated/model.json"))  # a whole, valid file
+        assert "flexexo/model/generated/model.json" in names and "flexexo/model/generated/model.c" in names
+        json.loads(z.read("flexexo/model/generated/model.json"))  # a whole, valid file
         licences = [n for n in names if n.startswith(f"{info}/") and n.rsplit("/", 1)[-1] == "LICENSE"]
         assert licences, f"no LICENSE in {info}: {names}"
         assert z.read(licences[0]).decode() == (ROOT / "LICENSE").read_text()

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import flexexo as fx
-from flexexo import pid_scan as ps
+from flexexo.analysis import pid_scan as ps
 from flexexo.paper import TABLE2
 
 Q20 = np.array([0.0, math.radians(20.0)])

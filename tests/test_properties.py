@@ -27,13 +27,15 @@ import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from flexexo.controllers import ISTSMC, PID, STSMC, SuperTwisting
-from flexexo.differentiators import FilteredDifference, LevantDifferentiator, estimate
-from flexexo import metrics, model
-from flexexo.params import Params
-from flexexo.references import Constant, Reference, Sine, Step
-from flexexo.simulation import (ActuatorFault, ExternalTorque, Friction, Sensor, rest_state,
-                                simulate)
+from flexexo.control import ISTSMC, PID, STSMC, SuperTwisting
+from flexexo.control.differentiators import FilteredDifference, LevantDifferentiator, estimate
+from flexexo.analysis import metrics
+from flexexo.model import dynamics as model
+from flexexo.model.params import Params
+from flexexo.sim.references import Constant, Reference, Sine, Step
+from flexexo.control.sensors import Sensor
+from flexexo.sim.disturbances import ActuatorFault, ExternalTorque, Friction
+from flexexo.sim.simulation import rest_state, simulate
 
 # Each new sample time compiles (or at least builds) a new sample Function.
 SAMPLE_TIMES = (0.01, 0.005)

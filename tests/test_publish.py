@@ -7,8 +7,8 @@ import sys
 
 import pytest
 
-from flexexo import reproduce
-from flexexo.scenarios import SCENARIOS, scenario
+from flexexo.reproduction import reproduce
+from flexexo.reproduction.scenarios import SCENARIOS, scenario
 
 
 def _fake_runner(fail=False):

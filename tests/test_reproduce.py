@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 import flexexo as fx
-from flexexo import claims, reproduce, report
-from flexexo.claims import CLAIMS, judge, judge_number, judge_order
-from flexexo import scenarios as scenarios_module
-from flexexo.scenarios import LADDER, SCENARIOS, scenario
+from flexexo.reproduction import claims, reproduce, report
+from flexexo.reproduction.claims import CLAIMS, judge, judge_number, judge_order
+from flexexo.reproduction import scenarios as scenarios_module
+from flexexo.reproduction.scenarios import LADDER, SCENARIOS, scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(__file__).parent / "data" / "case_metrics.json"
@@ -191,7 +191,7 @@ def test_the_numbers_before_the_friction_revision_are_the_old_integration():
     every friction scenario and seed (the assumptions chapter judges it)."""
     import dataclasses
 
-    from flexexo import sample_graph
+    from flexexo.sim import sample_graph
 
     data = json.loads((ROOT / "book" / "data" / "friction_rk4x80_numbers.json").read_text())
     assert (data["integrator"], data["substeps"]) == ("rk4", sample_graph.INTEGRATOR_SUBSTEPS["rk4"]["friction"])
@@ -390,7 +390,7 @@ def test_case4_torque_is_measured_net_of_gravity(reproduction):
 
 
 def test_holds_up_to():
-    from flexexo.claims import Verdict
+    from flexexo.reproduction.claims import Verdict
     rungs = list(LADDER)
     seq = ["reproduced", "reproduced", "not reproduced", "reproduced", "reproduced"]
     verdicts = {c.id: {s.key: Verdict(c.id, s.key, "not testable", "", "") for s in rungs} for c in CLAIMS}
@@ -442,7 +442,8 @@ def test_cli_reproduce_one_scenario(tmp_path):
 def test_rate_estimator_choice_holds(reproduction):
     """The sensing rung's estimator is the best candidate by its stated criterion, and the
     Levant candidates' L bound the derivatives they assume bounded (with a factor 2)."""
-    from flexexo import differentiators, scenarios
+    from flexexo.control import differentiators
+    from flexexo.reproduction import scenarios
     run = report.load_runs(reproduction[0], "designed", "case4")["ISTSMC"]
     res = scenario("sensing").assumptions.sensor.resolution()
     measured = res * np.floor(np.column_stack([run.q, run.theta]) / res + 0.5)

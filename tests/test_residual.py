@@ -6,7 +6,8 @@ import pytest
 import sympy as sp
 
 import flexexo as fx
-from flexexo import model, reproduce, scenarios, symbolic
+from flexexo.model import dynamics as model, symbolic
+from flexexo.reproduction import reproduce, scenarios
 from flexexo.paper import surface_gains
 
 C = np.array(surface_gains())

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import flexexo as fx
-from flexexo.simulation import SimulationResult
+from flexexo.sim.results import SimulationResult
 
 ARRAYS = ("t", "x", "y", "tau", "tau_applied", "ref", "diag")
 WIDTHS = {"x": 8, "y": 8, "tau": 2, "tau_applied": 2, "ref": 10, "diag": 4}

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexexo import lyapunov as Ly
-from flexexo import sampling as S
+from flexexo.analysis import lyapunov as Ly
+from flexexo.analysis import sampling as S
 
 K1, K2 = 40.0, 200.0
 #: One and a half decades of sample times around the paper's 0.01 s.

@@ -6,7 +6,7 @@ import pytest
 
 import flexexo as fx
 from flexexo.paper import surface_gains
-from flexexo.simulation import DEFAULT_SUBSTEPS, integrate_zoh
+from flexexo.sim.sample_graph import DEFAULT_SUBSTEPS, integrate_zoh
 
 #: Halving the Runge–Kutta step must change the state by less than this [rad, rad/s].
 INTEGRATION_TOL = 1e-8
@@ -74,7 +74,7 @@ def test_pid_paths_agree(paper_params, sine):
     small gains on the horizontal arm give a stable sampled loop instead (spectral radius
     of its linearization < 1, checked here), which tracks the sines to within about 6°.
     """
-    from flexexo import pid_scan
+    from flexexo.analysis import pid_scan
 
     p = paper_params.replace(g=0.0)
     pid = fx.PID(kp=1.0, ki=0.01, kd=0.02, Ts=0.01)
@@ -283,7 +283,7 @@ def test_a_run_the_memory_check_admits_completes_under_an_address_space_limit():
     code = textwrap.dedent('''
         import resource
         import flexexo as fx
-        from flexexo import simulation as S
+        from flexexo.sim import simulation as S
         p = fx.Params.paper()
         c = fx.ISTSMC.paper(model=p)
         ref = fx.Reference(fx.Sine(-0.26, 0.5), fx.Sine(0.35, 0.5))

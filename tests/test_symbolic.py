@@ -2,7 +2,7 @@
 import sympy as sp
 import pytest
 
-from flexexo import symbolic
+from flexexo.model import symbolic
 
 
 @pytest.fixture(scope="module")

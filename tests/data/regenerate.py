@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from flexexo import reproduce
-from flexexo.scenarios import scenario
+from flexexo.reproduction import reproduce
+from flexexo.reproduction.scenarios import scenario
 
 OUT = Path(__file__).with_name("case_metrics.json")
 #: Scenarios whose Case 4 runs are recorded (seed 0).

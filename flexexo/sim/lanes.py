@@ -1,0 +1,198 @@
+"""One sample of many plants at once: the sample's C code over lanes, for batches.
+
+A batch runs the same closed loop for many plants that differ only in their
+settings (:func:`flexexo.sim.layouts.settings`). Run one after the other, each
+plant pays the full scalar cost of a sample. Here CasADi's C code for one
+sample is rewritten so that every statement runs over :data:`LANES` plants
+held side by side (structure of arrays: element ``i`` of lane ``l`` at
+``i * LANES + l``). Each statement becomes a short loop of fixed length that
+the compiler turns into vector instructions (``-O3 -march=native``). The
+inputs of a batch (reference, noise, disturbances) are the same for every
+plant and are read once.
+
+**The same floats as a single run.** Vector instructions compute additions,
+multiplications, divisions, square roots, ``floor`` and selections lane by
+lane with the same IEEE rounding as scalar ones, and no fused multiply-add is
+formed (``-ffp-contract=off``). The model computes sine and cosine from such
+operations alone (:mod:`flexexo.model.trig`), so a plant run in a batch gives bit
+for bit what it gives alone; the other libm calls (``pow``, ``fmin``,
+``fmax``, ``exp``, ``tanh``, …) stay scalar calls, lane by lane.
+"""
+from __future__ import annotations
+
+import re
+
+from flexexo.sim.layouts import ANGLES, RATES
+
+__all__ = ["LANES", "OUTSIDE_C", "outside_source", "lane_source", "BATCH_DRIVER"]
+
+#: Plants per group: sixteen doubles, two 512-bit vectors per statement. Two independent
+#: chains of operations keep the vector units busier than one: on the benchmark's batch,
+#: 16 lanes ran 1.24x as fast as 8, while 4, 24 and 32 were slower than 16.
+LANES = 16
+
+_VAR = re.compile(r"\ba(\d+)\b")
+
+
+def _body(source: str, fn: str = "casadi_f0") -> tuple[int, int, str]:
+    """Start and end of the body of ``fn`` in ``source``, and the body."""
+    start = source.index(f"static int {fn}(")
+    open_ = source.index("{", start) + 1
+    close = source.index("\n  return 0;\n}", open_)
+    return open_, close, source[open_:close]
+
+
+def lane_source(source: str, lanes: int = LANES) -> str:
+    """The body of ``sample`` rewritten over ``lanes`` plants, as ``fx_lanes(arg, res)``.
+
+    Input 1 (the sample's inputs) is shared by the lanes; inputs 0 and 2 and
+    both outputs are structure-of-arrays (element ``i`` of lane ``l`` at
+    ``i * lanes + l``).
+
+    Parameters
+    ----------
+    source : str
+        The generated code of one flattened sample Function.
+    lanes : int
+        Plants side by side.
+
+    Returns
+    -------
+    str
+        CasADi's helpers from ``source``, then ``fx_lanes``.
+
+    Raises
+    ------
+    ValueError
+        If the code has a statement this rewriting does not know (the batch
+        then runs its plants one after the other).
+    """
+    if "casadi_f1(" in source:
+        raise ValueError("internal: expected the code of one flattened Function")
+    _, _, body = _body(source)
+    out = []
+    for line in body.strip("\n").split("\n"):
+        s = line.strip()
+        if s.startswith("casadi_real "):
+            names = [n.strip() for n in s[len("casadi_real "):-1].split(",")]
+            out.append("  casadi_real " + ", ".join(f"{n}[FX_LANES]" for n in names) + ";")
+            continue
+        m = re.fullmatch(r"(a\d+)=arg\[(\d)\]\? arg\[\2\]\[(\d+)\] : 0;", s)
+        if m:
+            a, j, i = m.groups()
+            at = i if j == "1" else f"{i}*FX_LANES+l"
+            out.append(f"  for (l=0;l<FX_LANES;++l) {a}[l]=arg[{j}][{at}];")
+            continue
+        m = re.fullmatch(r"if \(res\[(\d)\]!=0\) res\[\1\]\[(\d+)\]=(a\d+);", s)
+        if m:
+            j, i, a = m.groups()
+            out.append(f"  for (l=0;l<FX_LANES;++l) res[{j}][{i}*FX_LANES+l]={a}[l];")
+            continue
+        m = re.fullmatch(r"(a\d+)=([^;]*);", s)
+        if m and "[" not in m.group(2) and "arg" not in m.group(2):
+            a, rhs = m.groups()
+            rhs = _VAR.sub(lambda v: f"a{v.group(1)}[l]", rhs)
+            out.append(f"  for (l=0;l<FX_LANES;++l) {a}[l]={rhs};")
+            continue
+        raise ValueError(f"internal: no lane form for the statement {s!r}")
+    head = source[:source.index("\nstatic int casadi_f0(")]
+    return (f"#define FX_LANES {int(lanes)}\n" + head
+            + "\nstatic void fx_lanes(const casadi_real** arg, casadi_real** res) {\n  int l;\n"
+            + "\n".join(out) + "\n}\n")
+
+
+#: The divergence check of one record (``{n_rec}``, ``{angles}``, ``{rates}`` filled in):
+#: 1 if it is non-finite or outside ``bounds = [angle, rate]``.
+OUTSIDE_C = r"""
+static int fx_outside(const casadi_real* rec, const casadi_real* bounds) {{
+  static const int angles[4] = {{{angles}}}, rates[4] = {{{rates}}};
+  int i;
+  for (i = 0; i < {n_rec}; ++i) if (!isfinite(rec[i])) return 1;
+  for (i = 0; i < 4; ++i) {{
+    if (fabs(rec[angles[i]]) > bounds[0]) return 1;
+    if (fabs(rec[rates[i]]) > bounds[1]) return 1;
+  }}
+  return 0;
+}}
+"""
+
+
+def outside_source(n_rec: int) -> str:
+    """:data:`OUTSIDE_C` for records of ``n_rec`` entries (:data:`flexexo.sim.layouts.RECORD`).
+
+    Parameters
+    ----------
+    n_rec : int
+        Entries per recorded sample.
+
+    Returns
+    -------
+    str
+        C source of the bounds check over a record, with the angle and rate
+        positions of the layout written in.
+    """
+    return OUTSIDE_C.format(n_rec=int(n_rec), angles=", ".join(map(str, ANGLES)),
+                            rates=", ".join(map(str, RATES)))
+
+
+#: The batch driver, appended to :func:`lane_source` (``{n_xa}`` etc. filled in).
+BATCH_DRIVER = r"""
+/* ---- flexexo batch driver ---- */
+#include <math.h>
+#include <string.h>
+
+#define FX_NXA {n_xa}
+#define FX_NU {n_u}
+#define FX_NP {n_p}
+#define FX_NREC {n_rec}
+
+{outside}
+/* Run m plants over samples k0 ... k0 + n - 1 of the run, with inputs U (n x FX_NU,
+   row-major, shared by the plants). xa (m x FX_NXA) holds each plant's state and is
+   updated; P (m x FX_NP) its settings. stopped[p] is -1 while plant p runs; at the first
+   sample whose record is non-finite or outside bounds = [angle, rate] it is set to that
+   sample's index in the run, and p runs no further (its xa is then the state before it).
+   A sample whose run index is a multiple of every has its record copied to row
+   written[p] of plant p's block of rec_out (m blocks of rows x FX_NREC) and written[p]
+   is incremented. */
+CASADI_SYMBOL_EXPORT void flexexo_batch(casadi_real* xa, const casadi_real* U,
+    const casadi_real* P, long long m, long long n, long long k0, long long every,
+    const casadi_real* bounds, casadi_real* rec_out, long long rows, long long* written,
+    long long* stopped) {{
+  casadi_real xs[FX_NXA * FX_LANES], xn[FX_NXA * FX_LANES], ps[FX_NP * FX_LANES],
+    rec[FX_NREC * FX_LANES], one[FX_NREC];
+  const casadi_real* arg[3];
+  casadi_real* res[2];
+  long long g, k, p;
+  int i, l, nl, active, run[FX_LANES];
+  for (g = 0; g < m; g += FX_LANES) {{
+    nl = m - g < FX_LANES ? (int) (m - g) : FX_LANES;
+    active = 0;
+    for (l = 0; l < FX_LANES; ++l) {{
+      p = g + (l < nl ? l : nl - 1);  /* spare lanes repeat the last plant, unused */
+      run[l] = l < nl && stopped[p] < 0;
+      active += run[l];
+      for (i = 0; i < FX_NXA; ++i) xs[i * FX_LANES + l] = xa[p * FX_NXA + i];
+      for (i = 0; i < FX_NP; ++i) ps[i * FX_LANES + l] = P[p * FX_NP + i];
+    }}
+    for (k = 0; k < n && active; ++k) {{
+      arg[0] = xs; arg[1] = U + k * FX_NU; arg[2] = ps;
+      res[0] = xn; res[1] = rec;
+      fx_lanes(arg, res);
+      for (l = 0; l < nl; ++l) {{
+        if (!run[l]) continue;
+        p = g + l;
+        for (i = 0; i < FX_NREC; ++i) one[i] = rec[i * FX_LANES + l];
+        if (fx_outside(one, bounds)) {{ stopped[p] = k0 + k; run[l] = 0; --active; continue; }}
+        if ((k0 + k) % every == 0) {{
+          memcpy(rec_out + (p * rows + written[p]) * FX_NREC, one, sizeof one);
+          ++written[p];
+        }}
+        for (i = 0; i < FX_NXA; ++i) xs[i * FX_LANES + l] = xn[i * FX_LANES + l];
+      }}
+    }}
+    for (l = 0; l < nl; ++l)
+      for (i = 0; i < FX_NXA; ++i) xa[(g + l) * FX_NXA + i] = xs[i * FX_LANES + l];
+  }}
+}}
+"""
