@@ -17,7 +17,7 @@ from flexexo._version import __version__
 from flexexo.model import (PARAM_NAMES, Params, casadi_function, coriolis_matrix, energy,
                            equivalent_control, gravity_vector, joint_derivatives, linearization,
                            mass_matrix, plant_rhs, sliding_variable)
-from flexexo.control import ISTSMC, PID, STSMC, Controller, Sensor, SuperTwisting
+from flexexo.control import ISTSMC, PID, STSMC, Controller, Sensor
 from flexexo.sim import (ActuatorFault, Constant, ExternalTorque, Friction, LossCriterion,
                          Reference, SimulationResult, Sine, Step, load_result, rest_state,
                          simulate, simulate_batch)
@@ -27,7 +27,7 @@ from flexexo.export import CExport, export_c, replay_c, replay_python
 __all__ = ["Params", "PARAM_NAMES", "mass_matrix", "coriolis_matrix", "gravity_vector",
            "plant_rhs", "energy", "joint_derivatives", "linearization", "sliding_variable",
            "equivalent_control", "casadi_function", "__version__",
-           "Controller", "PID", "STSMC", "ISTSMC", "SuperTwisting", "Constant", "Step", "Sine",
+           "Controller", "PID", "STSMC", "ISTSMC", "Constant", "Step", "Sine",
            "Reference", "Friction", "Sensor", "ActuatorFault", "ExternalTorque",
            "LossCriterion", "SimulationResult", "simulate", "simulate_batch", "rest_state",
            "load_result", "CExport", "export_c", "replay_c", "replay_python",

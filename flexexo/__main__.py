@@ -37,8 +37,19 @@ EXIT_PIPE = 141  # 128 + SIGPIPE, what a shell reports for a writer killed by a 
 
 #: Defaults of the ``simulate`` options that only apply to some runs: the
 #: parser's default is ``None`` so that "given" can be told from "not given".
-SIMULATE_DEFAULTS = {"step_deg": 20.0, "step_rise": 0.0, "lam": -0.3, "k1": 40.0, "k2": 200.0,
-                     "surface": "triple_pole"}
+#: Defaults of ``simulate``'s reference options (the gains, λ and the surface come from the
+#: controllers' ``.paper`` factories, that is from Table 2; see ``_table2``).
+SIMULATE_DEFAULTS = {"step_deg": 20.0, "step_rise": 0.0}
+
+
+def _table2(key: str) -> str:
+    """Table 2's value of ``key`` for the sliding-mode laws, as the help shows it."""
+    from flexexo.paper import TABLE2
+
+    values = {law: TABLE2[law][key] for law in ("stsmc", "istsmc") if key in TABLE2[law]}
+    if len(set(values.values())) == 1:
+        return f"{next(iter(values.values())):g}, Table 2"
+    return ", ".join(f"{v:g} with {law}" for law, v in values.items()) + " (Table 2)"
 
 _EPILOG_SIMULATE = """\
 exit status:
@@ -135,7 +146,7 @@ def _build_parser():
     sim.add_argument("--Ts", type=float, default=0.01, help="sample time [s] (default 0.01, Table 1)")
     sim.add_argument("--lam", type=float, default=None,
                      help=f"ISTSMC λ in [-1/2, 0), -1/2 being STSMC (give --controller stsmc for "
-                          f"it); with --controller istsmc only (default {d['lam']:g})")
+                          f"it); with --controller istsmc only (default {_table2('lam')})")
     _add_gain_options(sim)
     sim.add_argument("--plane", choices=["vertical", "horizontal"], default="vertical",
                      help="plane of motion: gravity on or off (default vertical)")
@@ -183,19 +194,19 @@ def _build_parser():
 
 def _add_gain_options(parser) -> None:
     """--k1, --k2 and --surface: the sliding-mode gains, shared by simulate and export-c."""
-    d = SIMULATE_DEFAULTS
+    from flexexo.paper import DEFAULT_SURFACE_READING, SURFACE_READINGS
+
     parser.add_argument("--k1", type=float, default=None,
-                        help=f"reaching gain k1, with stsmc or istsmc (default {d['k1']:g})")
+                        help=f"reaching gain k1, with stsmc or istsmc (default {_table2('k1')})")
     parser.add_argument("--k2", type=float, default=None,
-                        help=f"reaching gain k2, with stsmc or istsmc (default {d['k2']:g})")
-    parser.add_argument("--surface", choices=["triple_pole", "literal", "fast_triple_pole"], default=None,
+                        help=f"reaching gain k2, with stsmc or istsmc (default {_table2('k2')})")
+    parser.add_argument("--surface", choices=SURFACE_READINGS, default=None,
                         help=f"reading of Table 2's c1, c2, c3, with stsmc or istsmc (default "
-                             f"{d['surface']}; literal is unstable)")
+                             f"{DEFAULT_SURFACE_READING}; literal is unstable)")
 
 
 def _add_export_parser(sub) -> None:
     """Register ``export-c``: one controller's law as standalone C99."""
-    d = SIMULATE_DEFAULTS
     exp = sub.add_parser("export-c", help="write one controller's law as standalone C99",
                          formatter_class=_Formatter, epilog=_EPILOG_EXPORT,
                          description="Write a controller's law as a C99 source and header "
@@ -210,7 +221,7 @@ def _add_export_parser(sub) -> None:
                      help="sample time the law is built for [s] (default 0.01, Table 1)")
     exp.add_argument("--lam", type=float, default=None,
                      help=f"ISTSMC λ in [-1/2, 0), -1/2 being STSMC (give --controller stsmc "
-                          f"for it); with --controller istsmc only (default {d['lam']:g})")
+                          f"for it); with --controller istsmc only (default {_table2('lam')})")
     _add_gain_options(exp)
     exp.add_argument("--plane", choices=["vertical", "horizontal"], default=None,
                      help="plane of motion of the nominal model, with stsmc or istsmc "
@@ -502,24 +513,21 @@ def _export_problems(args) -> list[str]:
 def _controller(args, model):
     """The controller of ``simulate``'s or ``export-c``'s options, with nominal model ``model``.
 
-    Built by its constructor, whose checks are the only ones (an option's value the
-    constructor refuses names its argument, which the caller turns into the option).
+    Built by the controller's ``.paper`` factory (Table 2), with the options given
+    replacing its values; the constructor's checks are the only ones (an option's
+    value the constructor refuses names its argument, which the caller turns into
+    the option).
     """
     import flexexo as fx
-    from flexexo.paper import surface_gains
 
     if args.controller == "pid":
         return fx.PID.paper(Ts=args.Ts, units=getattr(args, "pid_units", None) or "degree")
-    d = SIMULATE_DEFAULTS
-    c = surface_gains(args.surface or d["surface"])
-    k1 = d["k1"] if args.k1 is None else args.k1
-    k2 = d["k2"] if args.k2 is None else args.k2
+    given = {k: getattr(args, k) for k in ("surface", "k1", "k2") if getattr(args, k) is not None}
     if args.controller == "stsmc":
-        return fx.STSMC(c, k1, k2, args.Ts, model)
-    lam = d["lam"] if args.lam is None else args.lam
-    if lam == -0.5:
+        return fx.STSMC.paper(model, Ts=args.Ts, **given)
+    if args.lam == -0.5:
         raise ValueError("lam: -1/2 is STSMC; use --controller stsmc")
-    return fx.ISTSMC(c, k1, k2, lam, args.Ts, model)
+    return fx.ISTSMC.paper(model, Ts=args.Ts, lam=args.lam, **given)
 
 
 def _export_controller(args):

@@ -49,13 +49,22 @@ def write(folder: Path, writer: str, listed: dict | None = None, **extra) -> Non
     write_text(Path(folder) / MANIFEST, json.dumps(payload, indent=1) + "\n")
 
 
+#: The names a writer signed its manifests with before the package was laid out in layers:
+#: a folder it wrote then is still its own.
+FORMER_WRITERS = {"flexexo.reproduction.reproduce.run_all": ("flexexo.reproduce.run_all",)}
+
+
 def read(folder: Path, writer: str) -> dict | None:
-    """``folder``'s manifest if ``writer`` wrote it, else None (none, unreadable, another's)."""
+    """``folder``'s manifest if ``writer`` wrote it, else None (none, unreadable, another's).
+
+    A manifest signed with one of ``writer``'s :data:`FORMER_WRITERS` names is ``writer``'s.
+    """
     try:
         listed = json.loads((Path(folder) / MANIFEST).read_text())
     except (OSError, ValueError):
         return None
-    if (not isinstance(listed, dict) or listed.get("writer") != writer
+    if (not isinstance(listed, dict)
+            or listed.get("writer") not in (writer, *FORMER_WRITERS.get(writer, ()))
             or not isinstance(listed.get("files"), dict)):
         return None
     return listed

@@ -9,7 +9,13 @@ from __future__ import annotations
 from flexexo.model.params import TABLE1
 
 __all__ = ["TABLE1", "TABLE2", "ERRATA", "FINDINGS", "SEVERITY", "surface_gains", "FAST_SURFACE_TIME",
-           "CASE4_REVERSALS_PRINTED"]
+           "CASE4_REVERSALS_PRINTED", "SURFACE_READINGS", "DEFAULT_SURFACE_READING"]
+
+#: The readings of Table 2's surface gains that :func:`surface_gains` knows.
+SURFACE_READINGS = ("triple_pole", "literal", "fast_triple_pole")
+#: The reproduction's reading, used wherever a reading is not given: the printed
+#: c1 with a Hurwitz surface (the printed c2 = c3 = 1 are unstable, see the errata).
+DEFAULT_SURFACE_READING = "triple_pole"
 
 #: Table 2 of the paper, as printed (units not stated there).
 TABLE2 = {
@@ -194,7 +200,7 @@ SEVERITY = {
 CASE4_REVERSALS_PRINTED = (4.0, 10.0)
 
 
-def surface_gains(reading: str = "triple_pole") -> tuple:
+def surface_gains(reading: str = DEFAULT_SURFACE_READING) -> tuple:
     """Surface gains (c1, c2, c3) under a stated reading of Table 2.
 
     Parameters

@@ -69,3 +69,70 @@ def test_simulate_writes_figure_and_data(tmp_path):
     assert res.meta["controller"]["kind"] == "stsmc" and res.t.size == 100
     assert (tmp_path / "run.png").stat().st_size > 1000
     assert np.all(np.isfinite(res.x))
+
+
+# --------------------------------------------------------------------------- Table 2 and the factories
+
+def _parsed(*argv):
+    from flexexo import __main__ as cli
+
+    return cli, cli._build_parser().parse_args(list(argv))
+
+
+def test_the_command_lines_controllers_are_table_2s_by_default():
+    """With no gain option, simulate and export-c build exactly Table 2's controllers."""
+    from flexexo.paper import DEFAULT_SURFACE_READING, TABLE2, surface_gains
+
+    p = fx.Params.paper()
+    for command in ("simulate", "export-c"):
+        for law in ("stsmc", "istsmc"):
+            cli, args = _parsed(command, "--controller", law)
+            ctrl = cli._controller(args, p)
+            t2 = TABLE2[law]
+            assert (ctrl.k1, ctrl.k2) == (t2["k1"], t2["k2"]), (command, law)
+            assert ctrl.lam == t2.get("lam", -0.5) and ctrl.Ts == fx.paper.TABLE1["Ts"]
+            np.testing.assert_array_equal(ctrl.c, surface_gains(DEFAULT_SURFACE_READING))
+        cli, args = _parsed(command, "--controller", "pid")
+        pid = cli._controller(args, None)
+        # Table 2's PID gains read per degree (the CLI's default --pid-units): ×180/π per rad
+        for name in ("kp", "ki", "kd"):
+            np.testing.assert_allclose(getattr(pid, name), np.degrees(TABLE2["pid"][name]),
+                                       rtol=1e-15, err_msg=f"{command} {name}")
+
+
+def test_the_help_shows_table_2s_values():
+    from flexexo import __main__ as cli
+    from flexexo.paper import TABLE2
+
+    parser = cli._build_parser()
+    helps = {a.dest: a.help for sub in parser._subparsers._group_actions
+             for sp in sub.choices.values() for a in sp._actions}
+    assert f"default {TABLE2['istsmc']['k1']:g}, Table 2" in helps["k1"]
+    assert f"default {TABLE2['istsmc']['k2']:g}, Table 2" in helps["k2"]
+    assert f"default {TABLE2['istsmc']['lam']:g}, Table 2" in helps["lam"]
+
+
+def test_the_paper_controllers_are_built_only_by_their_factories(monkeypatch):
+    """The scenarios and the command line build the paper's controllers through ``.paper``."""
+    from flexexo.reproduction import scenarios
+
+    calls = []
+    for cls in (fx.PID, fx.STSMC, fx.ISTSMC):
+        factory = cls.__dict__["paper"].__func__
+
+        def spy(klass, *a, _f=factory, **k):
+            calls.append(klass.__name__)
+            return _f(klass, *a, **k)
+
+        monkeypatch.setattr(cls, "paper", classmethod(spy))
+    built = scenarios.AS_DESIGNED.controllers()
+    assert sorted(calls) == sorted(type(c).__name__ for c in built.values()) == \
+        ["ISTSMC", "PID", "STSMC"]
+    calls.clear()
+    for law in ("pid", "stsmc", "istsmc"):
+        gain = ("--k1", "41") if law != "pid" else ()
+        cli, args = _parsed("export-c", "--controller", law, *gain)
+        ctrl = cli._controller(args, fx.Params.paper())
+        if law != "pid":
+            assert ctrl.k1 == 41.0
+    assert calls == ["PID", "STSMC", "ISTSMC"]

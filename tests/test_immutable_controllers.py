@@ -25,7 +25,7 @@ def _controllers():
     return {
         "pid": fx.PID.paper(gravity=P),
         "pid-motor": fx.PID(2.0, 1.0, 0.1, Ts=0.01, feedback="motor", model=P),
-        "smc": fx.SuperTwisting(C, 40.0, 200.0, -0.3, 0.01, P),
+        "istsmc-constructor": fx.ISTSMC(C, 40.0, 200.0, -0.3, 0.01, P),
         "stsmc": fx.STSMC.paper(P),
         "istsmc": fx.ISTSMC.paper(P),
     }
@@ -35,8 +35,8 @@ SETTINGS = {
     "pid": {"kp": 1.0, "ki": 1.0, "kd": 1.0, "Ts": 0.02, "Tf": 0.02, "tau_max": 5.0,
             "feedback": "motor", "gravity": None, "form": "ideal", "model": P},
     "pid-motor": {"kp": 1.0, "Ts": 0.02, "model": None},
-    "smc": {"c": [1.0, 2.0], "k1": -1.0, "k2": 1.0, "lam": 5.0, "Ts": 0.0, "model": None,
-            "exponent": -1.0, "discretization": "proper"},
+    "istsmc-constructor": {"c": [1.0, 2.0], "k1": -1.0, "k2": 1.0, "lam": 5.0, "Ts": 0.0,
+                           "model": None, "exponent": -1.0, "discretization": "proper"},
     "stsmc": {"c": [1.0, 2.0, 3.0], "k1": 1.0, "k2": -1.0, "Ts": 0.02, "model": P,
               "paper_exponent": True, "discretization": "implicit", "lam": -0.3,
               "exponent": 1.0},
@@ -192,7 +192,6 @@ def test_equality_and_hash_follow_the_settings():
     a, b = fx.ISTSMC.paper(P), fx.ISTSMC.paper(P)
     assert a == b and hash(a) == hash(b) and len({a, b}) == 1
     assert a != a.replace(k1=41.0)
-    assert a != fx.SuperTwisting(a.c, a.k1, a.k2, a.lam, a.Ts, a.model)  # another class
     assert fx.ISTSMC.paper(P, lam=-0.5) != fx.STSMC.paper(P)
     a.step(0.0, np.zeros(8), np.zeros(10))  # the runtime state is not a setting
     assert a == b

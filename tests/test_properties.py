@@ -27,7 +27,7 @@ import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from flexexo.control import ISTSMC, PID, STSMC, SuperTwisting
+from flexexo.control import ISTSMC, PID, STSMC
 from flexexo.control.differentiators import FilteredDifference, LevantDifferentiator, estimate
 from flexexo.analysis import metrics
 from flexexo.model import dynamics as model
@@ -321,7 +321,6 @@ ENTRIES = [
     Entry("PID.paper", PID.paper, dict(Ts=TS, units=Pick(["degree", "radian"], CHOICE_KINDS),
                                        form=Pick(["parallel", "ideal"], CHOICE_KINDS)),
           check_controller),
-    Entry("SuperTwisting", SuperTwisting, SMC_ARGS, check_controller),
     Entry("ISTSMC", ISTSMC, SMC_ARGS, check_controller),
     Entry("STSMC", STSMC, {k: s for k, s in SMC_ARGS.items() if k != "lam"}, check_controller),
     Entry("STSMC.paper", STSMC.paper, dict(model=P, Ts=TS,

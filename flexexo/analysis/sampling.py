@@ -1,6 +1,6 @@
 """Sampled-data accuracy of the generalized super-twisting loop on the sliding variable.
 
-The controller of :class:`flexexo.SuperTwisting`, sampled as the paper runs it,
+The controller of :class:`flexexo.ISTSMC`, sampled as the paper runs it,
 closes the loop on the scalar sliding dynamics
 
     ṡ(t) = u_k + ρ(t)  on [t_k, t_k + Ts),   u_k = −k1⌈s_k⌋^(1+λ) + z_k,

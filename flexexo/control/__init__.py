@@ -9,7 +9,7 @@ from flexexo.control.base import Controller
 from flexexo.control.differentiators import FilteredDifference, LevantDifferentiator
 from flexexo.control.pid import PID
 from flexexo.control.sensors import Sensor
-from flexexo.control.supertwisting import ISTSMC, STSMC, SuperTwisting
+from flexexo.control.supertwisting import ISTSMC, STSMC
 
-__all__ = ["Controller", "PID", "STSMC", "ISTSMC", "SuperTwisting", "Sensor",
+__all__ = ["Controller", "PID", "STSMC", "ISTSMC", "Sensor",
            "FilteredDifference", "LevantDifferentiator"]

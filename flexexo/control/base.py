@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from flexexo import _validation as v
-from flexexo.paper import surface_gains
+from flexexo.paper import SURFACE_READINGS, surface_gains
 
 __all__ = ["Controller"]
 
@@ -330,4 +330,4 @@ def _check_Ts(Ts) -> float:
 
 def _surface_gains(surface):
     # Checked here so that the message names this argument, not surface_gains' own.
-    return surface_gains(v.choice(surface, "surface", {"triple_pole", "literal", "fast_triple_pole"}))
+    return surface_gains(v.choice(surface, "surface", set(SURFACE_READINGS)))

@@ -13,7 +13,7 @@ import numpy as np
 from flexexo import _validation as v
 from flexexo.control.base import _check_Ts, Controller, _frozen, _read_only
 from flexexo.model.dynamics import casadi_function
-from flexexo.model.params import PARAM_NAMES, Params
+from flexexo.model.params import PARAM_NAMES, TABLE1, Params
 from flexexo.paper import TABLE2
 
 __all__ = ["PID"]
@@ -130,7 +130,7 @@ class PID(Controller):
         self.reset()
 
     @classmethod
-    def paper(cls, Ts: float = 0.01, units: str = "degree", form: str = "parallel",
+    def paper(cls, Ts: float = TABLE1["Ts"], units: str = "degree", form: str = "parallel",
               **kwargs) -> "PID":
         """Table 2's PID gains.
 

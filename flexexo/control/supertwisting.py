@@ -14,15 +14,18 @@ from flexexo import _validation as v
 from flexexo.control.base import _check_Ts, Controller, _frozen, _read_only, _surface_gains
 from flexexo.control.discretization import _Casadi, DISCRETIZATIONS, _update, update
 from flexexo.model.dynamics import casadi_function
-from flexexo.model.params import PARAM_NAMES, Params
-from flexexo.paper import TABLE2
+from flexexo.model.params import PARAM_NAMES, TABLE1, Params
+from flexexo.paper import DEFAULT_SURFACE_READING, TABLE2
 
-__all__ = ["SuperTwisting", "STSMC", "ISTSMC"]
+__all__ = ["ISTSMC", "STSMC"]
 
 
 @_frozen
-class SuperTwisting(Controller):
-    """Sliding-mode controller with a (generalized) super-twisting reaching law.
+class ISTSMC(Controller):
+    """Improved super-twisting controller, Eq. (9): a generalized super-twisting reaching law.
+
+    One law for both sliding-mode controllers of the paper: λ = −1/2 is the
+    standard super-twisting algorithm, which :class:`STSMC` (Eq. 8) fixes.
 
     ``u_m = −k1·|s|^(1+λ)·sign(s) + z``, ``ż = −k2·|s|^(1+2λ)·sign(s)``, and the
     torque ``τ = J K⁻¹ M (c1 ė1 + c2 ė2 + c3 ė3 + q_r⁽⁴⁾ − b − u_m)`` that makes
@@ -90,7 +93,7 @@ class SuperTwisting(Controller):
     λ and p unread.
     """
 
-    kind = "smc"
+    kind = "istsmc"
     n_state = 2
 
     c: np.ndarray
@@ -138,6 +141,47 @@ class SuperTwisting(Controller):
                 "lam": self.lam, "exponent": self.proportional_exponent, "Ts": self.Ts,
                 "discretization": self.discretization, "model": self.model.to_dict()}
 
+    @classmethod
+    def paper(cls, model: Params, Ts: float = TABLE1["Ts"], lam: float | None = None,
+              surface: str = DEFAULT_SURFACE_READING, k1: float | None = None,
+              k2: float | None = None, **kwargs) -> "ISTSMC":
+        """Table 2's ISTSMC gains k1 = 40, k2 = 200, λ = −0.3, each unless given.
+
+        The one way to build the paper's ISTSMC: the reproduction's scenarios,
+        the command line and the C export call it.
+
+        Parameters
+        ----------
+        model : Params
+            The controller's nominal model.
+        Ts : float
+            Sample time [s].
+        lam : float, optional
+            λ in [−1/2, 0); Table 2's −0.3 by default.
+        surface : {"triple_pole", "literal", "fast_triple_pole"}
+            As in :meth:`STSMC.paper`: the default is the reproduction's
+            Hurwitz reading of c1, c2, c3; ``"literal"`` is unstable.
+        k1, k2 : float, optional
+            Reaching-law gains; Table 2's by default.
+        **kwargs
+            Passed to :class:`ISTSMC`: ``exponent``, ``discretization``.
+
+        Returns
+        -------
+        ISTSMC
+            With the surface gains of ``surface``, k1, k2 and λ.
+
+        Raises
+        ------
+        ValueError
+            If ``surface`` is not one of the readings above, or
+            :class:`ISTSMC` rejects an argument.
+        """
+        g = TABLE2["istsmc"]
+        return cls(_surface_gains(surface), g["k1"] if k1 is None else k1,
+                   g["k2"] if k2 is None else k2, g["lam"] if lam is None else lam, Ts, model,
+                   **kwargs)
+
     def structure(self):
         if self.discretization == "euler":  # λ and p are inputs of the explicit law
             return (self.kind, None, None, "euler")
@@ -164,10 +208,10 @@ class SuperTwisting(Controller):
 
 
 @_frozen
-class STSMC(SuperTwisting):
+class STSMC(ISTSMC):
     """Conventional super-twisting controller, Eq. (8).
 
-    :class:`SuperTwisting` with λ = −1/2: ``u_m = −k1·|s|^(1/2)·sign(s) + z``,
+    :class:`ISTSMC` with λ = −1/2: ``u_m = −k1·|s|^(1/2)·sign(s) + z``,
     ``ż = −k2·sign(s)``.
 
     Parameters
@@ -184,7 +228,7 @@ class STSMC(SuperTwisting):
         False (default): the standard super-twisting law, ``|s|^(1/2)``.
         True: Eq. (8) as printed, ``|s|^1`` (recorded in the errata).
     discretization : {"euler", "implicit", "proper"}
-        How the law is sampled (see :class:`SuperTwisting`), keyword only;
+        How the law is sampled (see :class:`ISTSMC`), keyword only;
         ``"euler"``, the paper's explicit Euler, by default.
 
     Attributes
@@ -217,9 +261,12 @@ class STSMC(SuperTwisting):
         super().__post_init__()
 
     @classmethod
-    def paper(cls, model: Params, Ts: float = 0.01, surface: str = "triple_pole",
-              **kwargs) -> "STSMC":
-        """Table 2's STSMC gains k1 = 40, k2 = 200.
+    def paper(cls, model: Params, Ts: float = TABLE1["Ts"], surface: str = DEFAULT_SURFACE_READING,
+              k1: float | None = None, k2: float | None = None, **kwargs) -> "STSMC":
+        """Table 2's STSMC gains k1 = 40, k2 = 200, each unless given.
+
+        The one way to build the paper's STSMC: the reproduction's scenarios,
+        the command line and the C export call it.
 
         Parameters
         ----------
@@ -232,6 +279,8 @@ class STSMC(SuperTwisting):
             :func:`flexexo.paper.surface_gains`. The default keeps c1 = 50 and
             places the three poles of the sliding dynamics at −50^(1/3); the
             literal c1 = 50, c2 = c3 = 1 gives an unstable surface.
+        k1, k2 : float, optional
+            Reaching-law gains; Table 2's by default.
         **kwargs
             Passed to :class:`STSMC`.
 
@@ -258,70 +307,8 @@ class STSMC(SuperTwisting):
         ('ok', True)
         """
         g = TABLE2["stsmc"]
-        return cls(_surface_gains(surface), g["k1"], g["k2"], Ts, model, **kwargs)
+        return cls(_surface_gains(surface), g["k1"] if k1 is None else k1,
+                   g["k2"] if k2 is None else k2, Ts, model, **kwargs)
 
     def settings(self):
         return {**super().settings(), "paper_exponent": self.paper_exponent}
-
-
-class ISTSMC(SuperTwisting):
-    """Improved super-twisting controller, Eq. (9), λ in [−1/2, 0).
-
-    :class:`SuperTwisting` under the paper's name; λ = −1/2 gives the
-    standard super-twisting law of :class:`STSMC`.
-
-    Parameters
-    ----------
-    c : (3,) array_like
-        Surface gains c1, c2, c3 (Eq. 6), positive [1/s³, 1/s², 1/s].
-    k1, k2 : float
-        Reaching-law gains, positive.
-    lam : float
-        λ in [−1/2, 0).
-    Ts : float
-        Sample time [s].
-    model : Params
-        The controller's nominal model.
-    exponent : float, optional
-        Overrides the exponent ``1+λ`` of the proportional term; None
-        (default) for ``1+λ``, derived from ``lam``.
-    discretization : {"euler", "implicit", "proper"}
-        How the law is sampled (see :class:`SuperTwisting`); ``"euler"``,
-        the paper's explicit Euler, by default.
-    """
-
-    kind = "istsmc"
-
-    @classmethod
-    def paper(cls, model: Params, Ts: float = 0.01, lam: float | None = None,
-              surface: str = "triple_pole", **kwargs) -> "ISTSMC":
-        """Table 2's ISTSMC gains k1 = 40, k2 = 200, λ = −0.3 unless given.
-
-        Parameters
-        ----------
-        model : Params
-            The controller's nominal model.
-        Ts : float
-            Sample time [s].
-        lam : float, optional
-            λ in [−1/2, 0); Table 2's −0.3 by default.
-        surface : {"triple_pole", "literal", "fast_triple_pole"}
-            As in :meth:`STSMC.paper`: the default is the reproduction's
-            Hurwitz reading of c1, c2, c3; ``"literal"`` is unstable.
-        **kwargs
-            Passed to :class:`ISTSMC`: ``exponent``, ``discretization``.
-
-        Returns
-        -------
-        ISTSMC
-            With the surface gains of ``surface``, k1 = 40, k2 = 200 and λ.
-
-        Raises
-        ------
-        ValueError
-            If ``surface`` is not one of the readings above, or
-            :class:`ISTSMC` rejects an argument.
-        """
-        g = TABLE2["istsmc"]
-        return cls(_surface_gains(surface), g["k1"], g["k2"],
-                   g["lam"] if lam is None else lam, Ts, model, **kwargs)

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flexexo.control import Controller, PID, STSMC, SuperTwisting
+from flexexo.control import ISTSMC, PID, STSMC, Controller
 from flexexo.export.interface import _ascii, _Signals
 from flexexo.model.params import _NONNEGATIVE, PARAM_NAMES, _POSITIVE
 
@@ -86,7 +86,7 @@ def _constant_rules(controller: Controller) -> list:
                 rules += _model_rules(at, what)
                 at += n_p
         size = at + 1
-    elif isinstance(controller, SuperTwisting):
+    elif isinstance(controller, ISTSMC):  # STSMC too: its λ = −1/2
         lam, p = 5 + n_p, 6 + n_p
         rules = [(f"k[{i}] > 0.0", f"c{i + 1} > 0") for i in range(3)]
         rules += [("k[3] > 0.0", "k1 > 0"), ("k[4] > 0.0", "k2 > 0")]
