@@ -17,6 +17,27 @@ def test_overshoot_of_second_order_step():
     assert metrics.overshoot(t, y, 1.0) == pytest.approx(expected, rel=1e-4)
 
 
+def test_overshoot_is_a_percentage_of_the_step_not_of_the_target():
+    """A step from 0.5 to 1.5 that peaks at 1.6 overshoots by 0.1 of a step of 1.0: 10 %
+    (6.7 % if divided by the target)."""
+    y = np.array([0.5, 1.2, 1.6, 1.45, 1.5])
+    assert metrics.overshoot(np.arange(5.0), y, 1.5, y0=0.5) == pytest.approx(10.0, rel=1e-12)
+    # a downward step from 1.5 to 0.5 undershooting to 0.4: the same 10 %
+    assert metrics.overshoot(np.arange(5.0), 2.0 - y, 0.5, y0=1.5) == pytest.approx(10.0, rel=1e-12)
+
+
+def test_settling_time_is_the_first_sample_after_the_last_excursion():
+    """On a 0.1-s grid the answer is a sample time, exactly: the sample after the last one
+    outside the band (one sample early or late is 0.1 s off)."""
+    t = np.arange(8) * 0.1
+    y = np.array([0.0, 0.5, 0.9, 1.05, 0.99, 1.03, 1.01, 1.0])  # band 2 %: 1.03 is the last out
+    assert metrics.settling_time(t, y, 1.0, band=0.02, y0=0.0) == pytest.approx(0.6, abs=1e-12)
+    # from a later start, the same instant, less the start
+    assert metrics.settling_time(t, y, 1.0, band=0.02, y0=0.0, t_start=0.2) == pytest.approx(0.4, abs=1e-12)
+    # the last sample outside: never settles
+    assert metrics.settling_time(t, np.append(y[:-1], 1.1), 1.0, y0=0.0) == math.inf
+
+
 def test_first_order_rise_and_settling():
     y = 1 - np.exp(-t / 0.5)
     assert metrics.rise_time(t, y, 1.0) == pytest.approx(0.5 * np.log(9), abs=2e-3)
@@ -36,6 +57,27 @@ def test_errors_over_window():
     assert metrics.rmse(t, e, 1, 9) == pytest.approx(0.2 / np.sqrt(2), rel=1e-3)
     assert metrics.max_abs(t, e) == pytest.approx(0.2, rel=1e-6)
     assert metrics.steady_state_error(t, e, 2.0) == pytest.approx(0.4 / np.pi, rel=1e-3)
+
+
+def test_rmse_and_max_abs_read_only_their_window():
+    """A ramp error e = t over [0, 10]: on [0, 1] its RMS is sqrt(mean(t_k²)) over the 1001
+    samples t_k = k/1000, i.e. sqrt(1000·2001/6)/1000, and its largest value is 1."""
+    expected = math.sqrt(1000 * 2001 / 6) / 1000
+    assert metrics.rmse(t, t, 0.0, 1.0) == pytest.approx(expected, rel=1e-12)
+    assert metrics.max_abs(t, t, 0.0, 1.0) == pytest.approx(1.0, rel=1e-12)
+    assert metrics.rmse(t, t, 9.0, None) == pytest.approx(
+        math.sqrt(np.mean(np.arange(9000, 10001) ** 2)) / 1000, rel=1e-12)
+
+
+def test_windowed_chattering_is_per_second_of_the_window():
+    """A ramp of slope 3 varies by 3 N·m per second over any window; a torque switching by
+    ±1 every sample (0.001 s) varies by 2 N·m a sample, 2000 N·m/s, on [2, 4] as on the whole."""
+    assert metrics.chattering_index(t, 3.0 * t, 2.0, 4.0) == pytest.approx(3.0, rel=1e-9)
+    sw = np.where(np.arange(t.size) % 2 == 0, 1.0, -1.0)
+    assert metrics.chattering_index(t, sw, 2.0, 4.0) == pytest.approx(2000.0, rel=1e-9)
+    # quiet outside the window does not dilute it
+    burst = np.where((t >= 2.0) & (t <= 4.0), sw, 0.0)
+    assert metrics.chattering_index(t, burst, 2.0, 4.0) == pytest.approx(2000.0, rel=1e-9)
 
 
 def test_reversal_errors_find_sign_changes():

@@ -1,0 +1,116 @@
+"""The verdict rules of flexexo.claims at their edges: each band is closed where the rule says
+so, and a value one ulp beyond an edge is in the next band. Fast; no runs."""
+import math
+
+import numpy as np
+import pytest
+
+from flexexo import claims
+from flexexo.claims import judge_at_most, judge_number, judge_order, judge_zero
+
+
+def _up(x):
+    return float(np.nextafter(x, math.inf))
+
+
+def _down(x):
+    return float(np.nextafter(x, -math.inf))
+
+
+# a paper's number of 2 or 1 makes measured/paper exact on each edge (division by a power of 2)
+@pytest.mark.parametrize("value, paper, verdict", [
+    (3.0, 2.0, "reproduced"),             # measured/paper = 1.5: the inner band's upper edge
+    (_up(3.0), 2.0, "partly"),
+    (1 / 1.5, 1.0, "reproduced"),         # its lower edge
+    (_down(1 / 1.5), 1.0, "partly"),
+    (6.0, 2.0, "partly"),                 # = 3: the outer band's upper edge
+    (_up(6.0), 2.0, "not reproduced"),
+    (1 / 3, 1.0, "partly"),               # = 1/3: its lower edge
+    (_down(1 / 3), 1.0, "not reproduced"),
+])
+def test_number_rule_on_each_band_edge(value, paper, verdict):
+    assert judge_number(value, paper) == verdict
+    assert judge_number([value] * 5, paper) == verdict  # five equal seeds: the same range
+
+
+def test_number_rule_range_straddling_an_edge_is_inconclusive():
+    """Two seeds one on each side of an edge: their 5–95 % range crosses it."""
+    assert judge_number([_down(1 / 3), 1 / 3], 1.0) == "inconclusive"
+    assert judge_number([6.0, _up(6.0)], 2.0) == "inconclusive"
+    assert judge_number([3.0, _up(3.0)], 2.0) == "partly"  # across the inner edge, inside the outer
+
+
+@pytest.mark.parametrize("value, verdict", [
+    (3.0, "reproduced"),        # ≤ 1.5·p
+    (_up(3.0), "partly"),
+    (6.0, "partly"),            # ≤ 3·p
+    (_up(6.0), "not reproduced"),
+])
+def test_at_most_rule_on_each_band_edge(value, verdict):
+    assert judge_at_most(value, 2.0) == verdict
+    assert judge_at_most([value] * 5, 2.0) == verdict
+
+
+@pytest.mark.parametrize("value, verdict", [
+    (claims.ZERO_REPRODUCED, "reproduced"),
+    (_up(claims.ZERO_REPRODUCED), "partly"),
+    (claims.ZERO_PARTLY, "partly"),
+    (_up(claims.ZERO_PARTLY), "not reproduced"),
+])
+def test_zero_rule_on_each_band_edge(value, verdict):
+    assert (claims.ZERO_REPRODUCED, claims.ZERO_PARTLY) == (1.0, 5.0)
+    assert judge_zero(value) == verdict
+    assert judge_zero([value] * 5) == verdict
+
+
+def test_bound_rules_straddling_an_edge_are_inconclusive():
+    assert judge_zero([claims.ZERO_REPRODUCED, _up(claims.ZERO_REPRODUCED)]) == "inconclusive"
+    assert judge_zero([claims.ZERO_PARTLY, _up(claims.ZERO_PARTLY)]) == "inconclusive"
+    assert judge_at_most([3.0, _up(3.0)], 2.0) == "inconclusive"
+    assert judge_at_most([6.0, _up(6.0)], 2.0) == "inconclusive"
+
+
+def test_order_rule_needs_more_than_the_floor():
+    """A difference equal to the floor does not decide; one ulp more does (MIN_EFFECT · mean
+    size is below the floor here)."""
+    floor = 0.25
+    assert judge_order([[(0.0, floor)]], floor=floor) == "inconclusive"
+    assert judge_order([[(0.0, _up(floor))]], floor=floor) == "reproduced"
+    assert judge_order([[(floor, 0.0)]], floor=floor) == "inconclusive"
+    assert judge_order([[(_up(floor), 0.0)]], floor=floor) == "not reproduced"
+
+
+def test_order_rule_needs_more_than_the_minimum_effect():
+    """9.75 < 10.25: the difference 0.5 is exactly MIN_EFFECT (5 %) of the mean size 10."""
+    assert claims.MIN_EFFECT == 0.05 and 0.05 * 10.0 == 0.5
+    assert judge_order([[(9.75, 10.25)]]) == "inconclusive"
+    assert judge_order([[(9.75, _up(10.25))]]) == "reproduced"
+
+
+def test_order_rule_needs_every_seed_above_zero():
+    """The 5 % point of the differences must lie above zero: of 21 seeds, one difference at
+    zero and twenty at +1 put it above zero (between the first and second sorted values); two
+    at zero put it at zero."""
+    one = [[(10.0, 10.0)]] + [[(10.0, 11.0)]] * 20
+    assert np.percentile([0.0] + [1.0] * 20, 5) > 0
+    assert judge_order(one) == "reproduced"
+    two = [[(10.0, 10.0)]] * 2 + [[(10.0, 11.0)]] * 19
+    assert np.percentile([0.0] * 2 + [1.0] * 19, 5) == 0
+    assert judge_order(two) == "inconclusive"
+
+
+def _track_numbers(values):
+    """Per seed, the Case 1 numbers that C1-STSMC-track reads (STSMC's time to track)."""
+    return [{"case1": {"STSMC": {"ok": True, "status": "ok", "t_end": 20.0, "time_to_track_s": v,
+                                 "overshoot_pct": 0.0, "reached_band": True}}} for v in values]
+
+
+def test_a_verdict_reports_the_sample_standard_deviation_of_the_seeds():
+    """0.6, 0.7, 0.8 s: sample standard deviation 0.1 s (with n − 1), not 0.0816 s (with n)."""
+    v = claims.judge(claims.claim("C1-STSMC-track"), _track_numbers([0.6, 0.7, 0.8]), "x")
+    assert v.verdict == "reproduced"  # 0.7 s against the paper's 0.7 s
+    assert v.spread == pytest.approx(0.1, rel=1e-12)
+    assert v.value == pytest.approx(0.7, rel=1e-12)
+    assert (v.low, v.high) == (pytest.approx(0.61), pytest.approx(0.79))
+    one = claims.judge(claims.claim("C1-STSMC-track"), _track_numbers([0.7]), "x")
+    assert one.spread == 0.0
