@@ -115,16 +115,87 @@ def test_a_run_too_large_for_memory_is_refused_with_the_decimation_to_use(monkey
         simulation._check_memory(10**6, suggest - 1, 0.01)
 
 
+#: A coarse encoder (1000 counts per revolution) on every angle, rates exact: the measured
+#: angles are the state's rounded to the nearest count, so y differs from x.
+COARSE = fx.Sensor(counts_per_rev=1000)
+
+
 def test_the_record_layout_is_what_results_read():
-    assert layouts.RECORD.size == 24 and layouts.INPUT.size == 20
+    """The documented layout, written out by hand: x at 0–7, y at 8–15, tau at 16–17,
+    tau_applied at 18–19, diag at 20–23; and each result field holds what its name says,
+    told from the physics of the loop rather than from the layout."""
     p, ctrl, ref = _case4()
-    res = fx.simulate(p, ctrl, ref, T=0.1)
-    assert res.x.shape[1] == layouts.RECORD.slice("x").stop - layouts.RECORD.slice("x").start
-    row = layouts.RECORD.pack(x=res.x[0], y=res.y[0], tau=res.tau[0],
-                              tau_applied=res.tau_applied[0], diag=res.diag[0])
-    assert layouts.RECORD.split(row)["tau_applied"].tolist() == res.tau_applied[0].tolist()
+    fault = fx.ActuatorFault(0.05, (1.0, 0.5))  # joint 2 delivers half its torque from t = 0.05 s
+    res = fx.simulate(p, ctrl, ref, T=0.1, sensor=COARSE, disturbances=[fault], tau_max=25.0)
+    k = 7
+    row = np.empty(24)
+    row[0:8], row[8:16], row[16:18] = res.x[k], res.y[k], res.tau[k]
+    row[18:20], row[20:24] = res.tau_applied[k], res.diag[k]
+    packed = layouts.RECORD.pack(x=res.x[k], y=res.y[k], tau=res.tau[k],
+                                 tau_applied=res.tau_applied[k], diag=res.diag[k])
+    np.testing.assert_array_equal(packed, row)
+    parts = layouts.RECORD.split(row)
+    for name, field in (("x", res.x), ("y", res.y), ("tau", res.tau),
+                        ("tau_applied", res.tau_applied), ("diag", res.diag)):
+        np.testing.assert_array_equal(parts[name], field[k], err_msg=name)
+    # y: the state's angles rounded to the encoder's count, its rates exact
+    step = 2 * math.pi / 1000
+    angles = list(layouts.ANGLES)
+    np.testing.assert_allclose(res.y[:, angles], step * np.floor(res.x[:, angles] / step + 0.5),
+                               rtol=0, atol=1e-15)
+    assert np.all(np.abs(res.y[:, angles] - res.x[:, angles]) <= step / 2 + 1e-15)
+    assert np.any(res.y[:, angles] != res.x[:, angles])
+    np.testing.assert_array_equal(res.y[:, list(layouts.RATES)], res.x[:, list(layouts.RATES)])
+    # tau_applied: the command through the fault's gain (joint 2 halved after 0.05 s), clamped
+    gain = np.where(res.t[:, None] >= 0.05, [1.0, 0.5], 1.0)
+    np.testing.assert_allclose(res.tau_applied, np.clip(gain * res.tau, -25.0, 25.0), rtol=1e-15)
+    assert np.any(res.tau_applied != res.tau)
+    # diag: the sliding variable of the measurement (not of the state), then z (0 at the start)
+    np.testing.assert_allclose(res.diag[:, 0:2],
+                               [fx.sliding_variable(y, r, ctrl.c, p) for y, r in zip(res.y, res.ref)],
+                               rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(res.diag[0, 2:4], [0.0, 0.0])
     with pytest.raises(ValueError, match="^parts: expected the blocks"):
         layouts.RECORD.pack(x=res.x[0])
+
+
+@pytest.mark.parametrize("compile", [pytest.param(True, marks=needs_cc), False])
+@pytest.mark.parametrize("every", [3, 7, 10])
+def test_decimation_counts_samples_across_chunks(monkeypatch, compile, every):
+    """record_every counts the run's samples, not each chunk's: chunks of 7 samples with
+    every = 3 (not a divisor of 7), 7 and 10 keep exactly the full run's rows [::every]."""
+    p, ctrl, ref = _case4()
+    full = fx.simulate(p, ctrl, ref, T=1.0, sensor=NOISY, compile=compile)
+    monkeypatch.setattr(engine, "CHUNK", 7)  # 100 samples in 15 chunks, the last one short
+    dec = fx.simulate(p, ctrl, ref, T=1.0, sensor=NOISY, compile=compile, record_every=every)
+    assert len(dec.t) == len(range(0, 100, every))
+    for k, arr in _fields(dec).items():
+        np.testing.assert_array_equal(arr, _fields(full)[k][::every], err_msg=k)
+
+
+def test_result_columns_are_the_measurements_under_a_coarse_encoder(tmp_path):
+    """y_* columns (DataFrame and CSV) are the measurements, not the state."""
+    p, ctrl, ref = _case4()
+    res = fx.simulate(p, ctrl, ref, T=0.1, sensor=COARSE)
+    assert np.any(res.y != res.x)
+    cols = res.columns()
+    np.testing.assert_array_equal(cols["y_q1 [rad]"], res.y[:, 0])
+    np.testing.assert_array_equal(cols["y_theta2 [rad]"], res.y[:, 5])
+    np.testing.assert_array_equal(cols["q1 [rad]"], res.x[:, 0])
+    names = [n for n in cols if n.startswith("y_")]
+    assert len(names) == 8
+    np.testing.assert_array_equal(np.column_stack([cols[n] for n in names]), res.y)
+    csv = res.to_csv(tmp_path / "run.csv")
+    header = csv.read_text(encoding="utf-8").splitlines()[0].split(",")
+    data = np.loadtxt(csv, delimiter=",", skiprows=1, ndmin=2)
+    got = data[:, [header.index(n) for n in names]]
+    np.testing.assert_allclose(got, res.y, rtol=1e-15, atol=0)
+    np.testing.assert_allclose(data[:, [header.index(n) for n in ("q1 [rad]", "theta1 [rad]")]],
+                               res.x[:, [0, 4]], rtol=1e-15, atol=0)
+    pd = pytest.importorskip("pandas")
+    df = res.to_pandas()
+    assert isinstance(df, pd.DataFrame)
+    np.testing.assert_array_equal(df[names].to_numpy(), res.y)
 
 
 _LONG_RUN = textwrap.dedent("""

@@ -184,6 +184,19 @@ def test_printed_z_bound_is_violated_and_the_derived_one_holds():
         L.theorem1_bound(lam, K1, Lv, alpha, beta, z_factor="k1")
 
 
+def test_convergence_time_bound_scales_as_v0_to_minus_lambda_over_two():
+    """``2β V0^(−λ/2) / (−λ c)`` by hand: λ = −0.3, V0 = 1, β = 2, c = 0.5 gives 80/3 s; four
+    times the energy multiplies it by 4^(0.15), and V0 = 0 (at the origin) gives 0."""
+    assert L.convergence_time_bound(-0.3, 1.0, 2.0, decay=0.5) == pytest.approx(80 / 3, rel=1e-12)
+    for lam in (-0.45, -0.3, -0.1):
+        ratio = L.convergence_time_bound(lam, 4.0 * 0.7, 1.3) / L.convergence_time_bound(lam, 0.7, 1.3)
+        assert ratio == pytest.approx(4.0 ** (-lam / 2), rel=1e-12)
+    assert L.convergence_time_bound(-0.3, 0.0, 2.0) == 0.0
+    # linear in β and in 1/c
+    assert L.convergence_time_bound(-0.3, 2.0, 6.0, decay=0.25) == pytest.approx(
+        12 * L.convergence_time_bound(-0.3, 2.0, 1.0, decay=0.5), rel=1e-12)
+
+
 def test_convergence_time_bound_holds_and_the_simulated_time_is_settled():
     lams = np.array([-0.45, -0.3, -0.1])
     t10, last10 = L.convergence_time(lams, K1, K2, decades=10)
