@@ -68,6 +68,31 @@ def test_static_equilibrium_balances_gravity(paper_params):
 
 
 @pytest.mark.parametrize("links", ["point_mass", "rigid_body"])
+@pytest.mark.parametrize("q", [(0.0, 0.0), (0.3, 0.7)])
+def test_external_torques_accelerate_the_arm_at_rest_by_the_inverse_mass_matrix(links, q):
+    """At rest in the horizontal plane with the springs relaxed (θ = q), only w acts:
+    q̈ = M(q)⁻¹ (w1, w2) and θ̈ = J⁻¹ (w3, w4), M written out by hand for two links with
+    centres of mass at lc1, lc2 and inertias I1, I2 about them."""
+    p = flexexo.Params.paper(links=links, plane="horizontal")
+    assert p.g == 0.0
+    c2 = np.cos(q[1])
+    m11 = p.I1 + p.I2 + p.m1 * p.lc1**2 + p.m2 * (p.l1**2 + p.lc2**2 + 2 * p.l1 * p.lc2 * c2)
+    m12 = p.I2 + p.m2 * (p.lc2**2 + p.l1 * p.lc2 * c2)
+    m22 = p.I2 + p.m2 * p.lc2**2
+    det = m11 * m22 - m12**2
+    x = np.array([q[0], q[1], 0.0, 0.0, q[0], q[1], 0.0, 0.0])
+    for w1, w2 in ((1.0, 0.0), (0.0, 1.0), (0.7, -1.3)):
+        f = flexexo.plant_rhs(x, [0.0, 0.0], p, w=(w1, w2, 0.0, 0.0))
+        ddq = np.array([m22 * w1 - m12 * w2, m11 * w2 - m12 * w1]) / det
+        np.testing.assert_allclose(f[2:4], ddq, rtol=1e-12)
+        np.testing.assert_array_equal(f[[0, 1, 4, 5]], 0.0)   # at rest
+        np.testing.assert_allclose(f[6:8], 0.0, atol=1e-15)   # the motors feel nothing
+    f = flexexo.plant_rhs(x, [0.0, 0.0], p, w=(0.0, 0.0, 0.5, -0.2))
+    np.testing.assert_allclose(f[6:8], [0.5 / p.J1, -0.2 / p.J2], rtol=1e-12)
+    np.testing.assert_allclose(f[2:4], 0.0, atol=1e-15)
+
+
+@pytest.mark.parametrize("links", ["point_mass", "rigid_body"])
 def test_energy_conserved_without_damping(links):
     p = flexexo.Params.paper(links=links).replace(B1=0.0, B2=0.0)
     x0 = np.array([0.3, -0.5, 0.5, -1.0, 0.6, -0.2, 0.0, 1.0])
