@@ -39,13 +39,35 @@ def test_surface_gains_readings():
     assert c1 == pytest.approx(50.0)
 
 
-def test_istsmc_at_minus_half_is_stsmc(paper_params):
-    a = fx.ISTSMC(C_TRIPLE, 40, 200, -0.5, 0.01, paper_params)
-    b = fx.STSMC(C_TRIPLE, 40, 200, 0.01, paper_params)
-    ra = fx.simulate(paper_params, a, _sine(), 3.0)
-    rb = fx.simulate(paper_params, b, _sine(), 3.0)
-    np.testing.assert_array_equal(ra.tau, rb.tau)
-    np.testing.assert_array_equal(ra.diag, rb.diag)
+@pytest.mark.parametrize("make", [
+    lambda p: fx.ISTSMC(C_TRIPLE, 40, 200, -0.5, 0.01, p),
+    lambda p: fx.STSMC(C_TRIPLE, 40, 200, 0.01, p),
+], ids=["ISTSMC(-1/2)", "STSMC"])
+def test_super_twisting_at_minus_half_is_eq8_step_by_step(paper_params, make):
+    """Eq. (8)/(9) at λ = −½, written here: u_m = −k1|s|^½ sign s + z, z⁺ = z − Ts k2 sign s
+    (explicit Euler), and the documented torque τ = J K⁻¹ M (… − u_m), i.e.
+    equivalent_control(y, r, c, u_m); stepped on a closed loop's measurements (coarse
+    encoders, differenced rates), every sample's torque and z agree."""
+    ctrl = make(paper_params)
+    sensor = fx.Sensor(counts_per_rev=(4096, 4096, 2000 * 30, 2000 * 30), velocity="difference")
+    run = fx.simulate(paper_params, ctrl, _sine(), 1.0, sensor=sensor)
+    assert run.ok and np.any(run.y != run.x)
+    k1, k2, Ts = 40.0, 200.0, 0.01
+    z = np.zeros(2)
+    tau = np.empty_like(run.tau)
+    zs = np.empty((len(run.t), 2))
+    for i, (y, r) in enumerate(zip(run.y, run.ref)):
+        s = fx.sliding_variable(y, r, C_TRIPLE, paper_params)
+        u_m = -k1 * np.sqrt(np.abs(s)) * np.sign(s) + z
+        tau[i] = fx.equivalent_control(y, r, C_TRIPLE, u_m, paper_params)
+        zs[i] = z
+        z = z - Ts * k2 * np.sign(s)
+    scale = np.maximum(1.0, np.abs(tau))
+    assert np.max(np.abs(run.tau - tau) / scale) < 1e-9
+    np.testing.assert_allclose(run.diag[:, 2:4], zs, rtol=1e-9, atol=1e-9)
+    # the same torques from the controller stepped alone on the recorded inputs
+    alone = fx.replay_python(make(paper_params), run.y, run.ref)
+    assert np.max(np.abs(alone - tau) / scale) < 1e-9
 
 
 def test_stsmc_paper_exponent_differs(paper_params):

@@ -66,6 +66,42 @@ def test_compiled_and_python_paths_agree(paper_params, istsmc, sine):
             assert diff < PATH_TOL, f"{name}: paths differ by {diff:.2e}"
 
 
+def _eq3(p, x, tau, w):
+    """Eq. (3) written here from M, C, G: M q̈ + C q̇ + G = K(θ − q) + w_q,
+    J θ̈ + B θ̇ + K(θ − q) = τ + w_m (not through plant_rhs)."""
+    q, dq, th, dth = x[0:2], x[2:4], x[4:6], x[6:8]
+    K, J, B = np.diag([p.K1, p.K2]), np.diag([p.J1, p.J2]), np.diag([p.B1, p.B2])
+    spring = K @ (th - q)
+    ddq = np.linalg.solve(fx.mass_matrix(q, p),
+                          spring - fx.coriolis_matrix(q, dq, p) @ dq - fx.gravity_vector(q, p) + w[0:2])
+    ddth = np.linalg.solve(J, tau + w[2:4] - B @ dth - spring)
+    return np.concatenate([dq, ddq, dth, ddth])
+
+
+@pytest.mark.parametrize("method", ["compiled", "python"])
+def test_each_sample_matches_an_independent_integration(paper_params, istsmc, sine, method):
+    """From each recorded state, the held torque and the external torque of that sample
+    integrated by scipy's DOP853 at rtol = atol = 1e-12 on Eq. (3) written in the test give
+    the next recorded state, to 1e-8 (RK4 at Ts/5 is measured within 1.5e-9): the loop's
+    Runge–Kutta steps and its coupling of τ and w into the plant are checked against another
+    integrator and another right-hand side."""
+    from scipy.integrate import solve_ivp
+
+    p = paper_params.replace(B1=0.02, B2=0.01)  # motor damping acts too
+    w_on = np.array([0.3, -0.2, 0.1, 0.05])
+    res = fx.simulate(p, istsmc, sine, 0.6, method=method,
+                      disturbances=[fx.ExternalTorque(0.205, 0.405, tuple(w_on))])
+    assert res.ok
+    worst = 0.0
+    for k in range(len(res.t) - 1):
+        w = w_on if 0.205 <= res.t[k] < 0.405 else np.zeros(4)
+        tau = res.tau_applied[k]
+        sol = solve_ivp(lambda _, x: _eq3(p, x, tau, w), (0.0, 0.01), res.x[k], method="DOP853",
+                        rtol=1e-12, atol=1e-12)
+        worst = max(worst, float(np.max(np.abs(sol.y[:, -1] - res.x[k + 1]))))
+    assert worst < 1e-8, f"a sample differs from the independent integration by {worst:.2e}"
+
+
 def test_pid_paths_agree(paper_params, sine):
     """Compiled and Python loops run the same PID law: on a loop that stays stable for the
     whole 5-s horizon (500 samples), every recorded array agrees to round-off.
