@@ -65,12 +65,31 @@ def exports(assumptions, tmp_path_factory):
             for name, ctrl in assumptions.controllers().items()}
 
 
-def test_the_tolerance_is_the_one_asked_for():
-    assert REPLAY_TOL == 1e-12  # |Δτ| ≤ 1e-12·max(1, |τ|): loosening it is a decision, not a fix
-
-
 def _rel(a, b):
     return float(np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b))))
+
+
+def test_the_replay_comparison_tells_a_wrong_torque_from_round_off(cc, assumptions, runs,
+                                                                   exports, tmp_path):
+    """The check every replay test makes, ``_rel(τ_C, τ_py) <= REPLAY_TOL`` (per sample and
+    joint, relative to max(1, |τ|)), on a real replay: one torque moved by 10 × the tolerance
+    is a mismatch, moved by a tenth of it is not; and an export whose gain k1 differs by one
+    part in 10⁹ (a wrong constant, far above round-off) is a mismatch."""
+    run = runs["case4"]["ISTSMC"]
+    csv = run.to_csv(tmp_path / "run.csv")
+    tau_py = export.replay_python(assumptions.controllers()["ISTSMC"], run.y, run.ref)
+    tau_c = export.replay_c(exports["ISTSMC"], csv, cc=cc)
+    assert _rel(tau_c, tau_py) <= REPLAY_TOL
+    i = int(np.argmax(np.abs(tau_py[:, 1])))
+    assert abs(tau_py[i, 1]) > 1.0  # the relative part of the tolerance is what is tested
+    for factor, agrees in ((10.0, False), (0.1, True)):
+        moved = tau_c.copy()
+        moved[i, 1] += factor * REPLAY_TOL * abs(tau_py[i, 1])
+        assert (_rel(moved, tau_py) <= REPLAY_TOL) is agrees, factor
+    ctrl = assumptions.controllers()["ISTSMC"]
+    off = export.export_c(ctrl.replace(k1=ctrl.k1 * (1 + 1e-9)), tmp_path / "off", name="off")
+    err = _rel(export.replay_c(off, csv, cc=cc), tau_py)
+    assert err > 10 * REPLAY_TOL, f"a gain off by 1e-9 gave |Δτ|/max(1,|τ|) = {err:.3g}"
 
 
 # --------------------------------------------------------------------------- replay
