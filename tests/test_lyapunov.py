@@ -239,6 +239,39 @@ def test_steps_that_fail_as_printed_even_with_table2_gains(key, table2):
     assert not any(_holds(key, pts) for pts in table2.values())
 
 
+def _failing(key, pts):
+    return L.proof_step_margin(key, pts) > 1e-9
+
+
+def test_each_printed_step_fails_where_its_flaw_says(table2):
+    """Where each printed step fails, at Table 2's gains, for λ = −0.45, −0.3, −0.1:
+
+    * after Eq. (28), "−λH < 0": everywhere (−λ > 0 and H > 0 off the origin);
+    * Eq. (30) with the V of Eq. (17): exactly where P1 < (−λ/2)|γ2|^(2/(1+λ)), the gap
+      between the two coefficients of P2, (1+λ)/2 − (1+2λ)/2;
+    * Eq. (19) with ∂P2/∂η2 as printed: only in the perturbation term, so nowhere with
+      φ̇ = 0; Eq. (19) with the P2 of Eq. (17) fails with φ̇ = 0 too;
+    * Eq. (16) as printed, for λ = −0.3 and −0.1: only near η1 = 0, where its right side
+      vanishes (|η1| at most 0.2·max(|γ1|^(1+λ), |γ2|), where fewer than 3 % of the points
+      lie); at λ = −0.45 its failures spread farther (up to about 1.1)."""
+    for lam, pts in table2.items():
+        assert np.all(_failing("eq28-printed", pts)), lam
+        g = np.array([pts["g1"], pts["g2"]])
+        gap = L.P1(g, lam) < -lam / 2 * np.abs(pts["g2"]) ** (2 / (1 + lam))
+        assert gap.any() and not gap.all()
+        np.testing.assert_array_equal(_failing("eq30-V17", pts), gap, err_msg=str(lam))
+        still = dict(pts, phidot=np.zeros_like(pts["phidot"]))
+        assert _failing("eq19-d-eta2", pts).any() and not _failing("eq19-d-eta2", still).any(), lam
+        assert _failing("eq19-P2-eq17", still).any(), lam
+        bad = _failing("eq16-printed", pts)
+        eta1 = pts["g2"] - L.spow(pts["g1"], 1 + lam)
+        near = np.abs(eta1) / np.maximum(np.abs(pts["g1"]) ** (1 + lam), np.abs(pts["g2"]))
+        edge = 1.1 if lam == -0.45 else 0.2
+        assert bad.any() and np.all(near[bad] <= edge), lam
+        if lam != -0.45:
+            assert np.mean(near <= edge) < 0.03, lam
+
+
 def test_eq15_fails_when_its_constant_shrinks(wide):
     lhs, rhs = L.proof_step_sides("eq15", wide)
     assert np.all(lhs <= rhs * (1 + 1e-9) + 1e-300)

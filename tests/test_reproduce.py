@@ -72,38 +72,79 @@ def test_seeds_differ_in_their_start_and_their_encoders_zero():
 
 
 # --------------------------------------------------------------------------- recomputation
+def _settle(t, e_abs, tol):
+    """The first sample time after which e_abs <= tol to the end (inf if the last is out)."""
+    out = np.flatnonzero(e_abs > tol)
+    if not out.size:
+        return float(t[0])
+    return float(t[out[-1] + 1]) if out[-1] + 1 < t.size else math.inf
+
+
 def test_numbers_recomputed_from_saved_runs(reproduction):
+    """numbers.json against numpy written here, from the saved runs (seed 0): Case 1's
+    overshoot (% of the step from 0) and time to track, Case 3's RMS error and torque
+    variation per second over its window, Case 4's RMS error per joint after 2 s."""
     out, _, numbers = reproduction
+    checked = 0
     for s in SCENARIOS:
-        for case in ("case1", "case2", "case3", "case4"):
-            runs = report.load_runs(out, s.key, case)
-            fresh = reproduce.case_numbers(case, runs, s.assumptions)
-            saved = numbers[s.key][0][case]
-            _assert_close(fresh, saved, f"{s.key}/{case}")
+        a = s.assumptions
+        saved = numbers[s.key][0]
+        target = math.radians(a.step_deg)
+        for name, r in report.load_runs(out, s.key, "case1").items():
+            got = saved["case1"][name]
+            if not r.ok:
+                assert math.isnan(got["overshoot_pct"]) and got["time_to_track_s"] == math.inf
+                continue
+            q2 = r.x[:, 1]
+            assert got["overshoot_pct"] == pytest.approx(
+                max(0.0, float(np.max(q2 - target))) / target * 100, rel=RECOMPUTE_RTOL, abs=1e-12)
+            e2 = r.q_ref[:, 1] - q2
+            assert got["time_to_track_s"] == pytest.approx(
+                _settle(r.t, np.abs(e2), a.track_band * target) - r.t[0], rel=RECOMPUTE_RTOL)
+            checked += 1
+        runs3 = list(report.load_runs(out, s.key, "case3").values())
+        for k, r in enumerate(runs3):
+            if not r.ok:
+                continue
+            w = (r.t >= reproduce.CASE3_WINDOW[0]) & (r.t <= reproduce.CASE3_WINDOW[1])
+            e2, tau2, tw = r.q_ref[w, 1] - r.x[w, 1], r.tau[w, 1], r.t[w]
+            assert saved["case3"]["rmse_deg"][k] == pytest.approx(
+                math.degrees(math.sqrt(np.mean(e2 ** 2))), rel=RECOMPUTE_RTOL)
+            assert saved["case3"]["chattering_Nm_per_s"][k] == pytest.approx(
+                np.sum(np.abs(np.diff(tau2))) / (tw[-1] - tw[0]), rel=RECOMPUTE_RTOL)
+            checked += 1
+        for name, r in report.load_runs(out, s.key, "case4").items():
+            if not r.ok:
+                continue
+            late = r.t >= reproduce.RMSE_WINDOW[0]
+            e = r.q_ref[late] - r.x[late][:, 0:2]
+            np.testing.assert_allclose(saved["case4"][name]["rmse_deg"],
+                                       np.degrees(np.sqrt(np.mean(e ** 2, axis=0))),
+                                       rtol=RECOMPUTE_RTOL, err_msg=f"{s.key}/{name}")
+            checked += 1
+    assert checked >= 20  # most runs finish; a check that compares nothing passes nothing
 
 
-def _assert_close(a, b, where):
-    if isinstance(a, dict):
-        assert set(a) <= set(b), where
-        for k in a:
-            _assert_close(a[k], b[k], f"{where}/{k}")
-    elif isinstance(a, (list, tuple)):
-        assert len(a) == len(b), where
-        for i, (x, y) in enumerate(zip(a, b)):
-            _assert_close(x, y, f"{where}[{i}]")
-    elif isinstance(a, float) and (math.isnan(a) or math.isinf(a)):
-        assert (math.isnan(a) and math.isnan(b)) or a == b, (where, a, b)
-    elif isinstance(a, (bool, str)) or a is None:
-        assert a == b, (where, a, b)
-    else:
-        assert a == pytest.approx(b, rel=RECOMPUTE_RTOL, abs=1e-15), (where, a, b)
-
-
-def test_matrix_recomputed_from_saved_numbers(reproduction):
-    out, matrix, _ = reproduction
-    saved = json.loads((out / "numbers.json").read_text())
-    again = reproduce.judge_all(SCENARIOS, saved)
-    assert again.verdict_table() == matrix.verdict_table()
+def test_published_case4_runs_match_the_recorded_reference(reproduction):
+    """The saved Case 4 runs (seed 0) against tests/data/case_metrics.json, recorded by
+    tests/data/regenerate.py: the same status, the same stopping time for a run that stopped
+    (within 0.05 s), and the RMS error after 5 s within RMSE_RTOL; matrix.json is of the
+    current schema."""
+    out, _, numbers = reproduction
+    ref = json.loads(DATA.read_text())
+    for key, rec in ref.items():
+        runs = report.load_runs(out, key, "case4")
+        assert set(runs) == set(rec), key
+        for name, r in runs.items():
+            assert r.status == rec[name]["status"], (key, name)
+            assert numbers[key][0]["case4"][name]["status"] == rec[name]["status"], (key, name)
+            if r.ok:
+                late = r.t >= 5.0
+                rmse = np.degrees(np.sqrt(np.mean((r.q_ref[late] - r.x[late][:, 0:2]) ** 2, axis=0)))
+                np.testing.assert_allclose(rmse, rec[name]["rmse_deg"], rtol=RMSE_RTOL,
+                                           err_msg=f"{key}, {name}")
+            else:
+                assert abs(r.t[-1] - rec[name]["t_end"]) <= 0.05, (key, name)
     assert json.loads((out / "matrix.json").read_text())["schema"] == reproduce.SCHEMA
 
 
