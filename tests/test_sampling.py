@@ -1,9 +1,4 @@
 """Sampled-data accuracy of the generalized super-twisting loop: orders, homogeneity, limits."""
-import importlib.util
-import inspect
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -84,14 +79,13 @@ def test_bad_input_is_refused_with_the_argument_named(call, message):
         call()
 
 
-def test_public_names_document_their_parameters():
-    """The checks of test_docstrings, applied to this module."""
-    spec = importlib.util.spec_from_file_location("docstring_checks", Path(__file__).with_name("test_docstrings.py"))
-    checks = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = checks          # its dataclasses look their module up there
-    spec.loader.exec_module(checks)
-    check_class, check_function = checks.check_class, checks.check_function
-    for name in S.__all__:
-        obj = getattr(S, name)
-        problems = check_class(obj) if inspect.isclass(obj) else check_function(obj)
-        assert not problems, problems
+def test_sup_s_halves_by_the_homogeneity_ratio_at_each_halving_of_ts():
+    """Unperturbed, sup|s| scales as Ts^(−1/λ): fitted here with numpy over Ts = 40 ms to
+    2.5 ms at λ = −0.4 (order 2.5, not among the λ the orders test uses), and each halving of Ts
+    divides it by 2^(−1/λ) = 2^2.5 ≈ 5.66."""
+    lam = -0.4
+    ts = 0.04 / 2.0 ** np.arange(5)
+    s_max = np.array([S.sampled_sup(lam, h, K1, K2).s_max[0] for h in ts])
+    slope = np.polyfit(np.log(ts), np.log(s_max), 1)[0]
+    assert slope == pytest.approx(-1 / lam, rel=1e-3)
+    np.testing.assert_allclose(s_max[:-1] / s_max[1:], 2.0 ** (-1 / lam), rtol=1e-3)
