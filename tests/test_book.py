@@ -11,7 +11,6 @@ checks on it but does not test the build.
 The browser test needs Debian's chromium and chromium-driver; without them it
 is skipped, and fails instead when FLEXEXO_REQUIRE_BROWSER=1 (as in CI).
 """
-import importlib.util
 import os
 import subprocess
 import sys
@@ -23,15 +22,8 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _load(name):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 @pytest.fixture(scope="module")
-def built_book(tmp_path_factory):
+def built_book(tmp_path_factory, load_module):
     if os.environ.get("FLEXEXO_BOOK_HTML"):
         return Path(os.environ["FLEXEXO_BOOK_HTML"]).resolve()
     stage = os.environ.get("FLEXEXO_BOOK_STAGE")
@@ -39,7 +31,7 @@ def built_book(tmp_path_factory):
         root = Path(stage)
     else:
         root = tmp_path_factory.mktemp("book")
-        _load("stage_book").main(str(root))
+        load_module("scripts/stage_book.py").main(str(root))
         cfg = root / "_config.yml"
         cfg.write_text(cfg.read_text().replace('execute_notebooks: "off"', "execute_notebooks: force"))
     jb = Path(sys.executable).with_name("jupyter-book")
@@ -69,10 +61,10 @@ def test_book_builds_every_chapter(built_book):
         assert (built_book / f"{page}.html").exists(), page
 
 
-def test_book_passes_the_static_checks(built_book):
+def test_book_passes_the_static_checks(built_book, load_module):
     """Scripts and math are local; no page shows stderr, a traceback or a warning;
     no page lacks the figures its notebook draws (scripts/check_book.py)."""
-    problems = _load("check_book").check(str(built_book))
+    problems = load_module("scripts/check_book.py").check(str(built_book))
     assert problems == [], "\n".join(problems)
 
 
@@ -113,7 +105,7 @@ def test_executed_chapters_carry_outputs(built_book):
     assert "identical to the committed file: True" in html
 
 
-def test_every_page_in_a_headless_browser(built_book):
+def test_every_page_in_a_headless_browser(built_book, load_module):
     """Open every page from disk (file://) in headless Chromium with networking off.
 
     Per page: math typesets (each math element holds MathJax's mjx-container,
@@ -123,7 +115,7 @@ def test_every_page_in_a_headless_browser(built_book):
     SEVERE level. The landing page (book/intro.html, where index.html redirects)
     has an element #verdict-matrix whose links resolve to pages and anchors of
     the book. See scripts/check_book.py, browse()."""
-    check_book = _load("check_book")
+    check_book = load_module("scripts/check_book.py")
     why = check_book.browser_missing()
     if why:
         if os.environ.get("FLEXEXO_REQUIRE_BROWSER") == "1":
@@ -139,12 +131,12 @@ def test_every_page_in_a_headless_browser(built_book):
         f"{timings[slowest]:.1f} s)")
 
 
-def test_the_report_prints_to_one_pdf_linked_from_the_landing_page(built_book, tmp_path):
+def test_the_report_prints_to_one_pdf_linked_from_the_landing_page(built_book, tmp_path, load_module):
     """scripts/report_pdf.py prints the report's chapters from the built pages and merges them:
     one bookmark per chapter, in order, each on its own page run, the text of each chapter
     extractable (its title on the page it starts), math typeset (no raw TeX left)."""
-    report_pdf = _load("report_pdf")
-    check_book = _load("check_book")
+    report_pdf = load_module("scripts/report_pdf.py")
+    check_book = load_module("scripts/check_book.py")
     html = (built_book / "book" / "intro.html").read_text()
     assert f'href="../{report_pdf.NAME}"' in html
     if report_pdf.chromium() is None:

@@ -10,7 +10,6 @@ FLEXEXO_REQUIRE_BROWSER=1.
 """
 import hashlib
 import http.server
-import importlib.util
 import json
 import os
 import struct
@@ -24,14 +23,10 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _load(name):
-    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-cb = _load("check_book")
+@pytest.fixture(scope="module")
+def cb(load_module):
+    """scripts/check_book.py, the checker under test."""
+    return load_module("scripts/check_book.py")
 
 
 def _png(width=3, height=2) -> bytes:
@@ -154,12 +149,12 @@ def glue_json(**keys):
     ([code(glued("f", display=True)), md("```{glue:figure} f\n```")], 2),  # shown twice
     ([code(glued("t", mime="text/plain")), md("```{glue:figure} t\n```")], 0),
 ])
-def test_expected_figures_counts_what_the_page_shows(tmp_path, cells, want):
+def test_expected_figures_counts_what_the_page_shows(tmp_path, cells, want, cb):
     html = make_book(tmp_path, {}, {"notebooks/a": notebook(*cells)})
     assert cb.expected_figures(html, "notebooks/a") == want
 
 
-def test_expected_figures_reads_glue_json_and_other_notebooks(tmp_path):
+def test_expected_figures_reads_glue_json_and_other_notebooks(tmp_path, cb):
     html = make_book(
         tmp_path, {},
         {"notebooks/a": notebook(md("```{glue:figure} fig\n```")),
@@ -183,7 +178,7 @@ GOOD_PAGE = page("<h1>A</h1>" + img_html() + f'<figure><img src="../_images/{PNG
                  + "<p>numpy raises a RuntimeWarning: in prose that is no output.</p>")
 
 
-def test_a_good_book_passes(tmp_path):
+def test_a_good_book_passes(tmp_path, cb):
     html = make_book(tmp_path, {"notebooks/a.html": GOOD_PAGE}, {"notebooks/a": GOOD_NB})
     assert cb.check(str(html)) == []
 
@@ -203,13 +198,13 @@ def test_a_good_book_passes(tmp_path):
      "<p>Warning: the fit did not converge</p></div></div>",
      "notebooks/a.html: shows a warning: Warning: the fit did not converge"),
 ])
-def test_a_page_showing_stderr_a_traceback_or_a_warning_fails(tmp_path, body, problem):
+def test_a_page_showing_stderr_a_traceback_or_a_warning_fails(tmp_path, body, problem, cb):
     html = make_book(tmp_path, {"notebooks/a.html": GOOD_PAGE.replace("<h1>A</h1>", body)},
                      {"notebooks/a": GOOD_NB})
     assert cb.check(str(html)) == [problem]
 
 
-def test_a_page_without_the_figure_its_notebook_draws_fails(tmp_path):
+def test_a_page_without_the_figure_its_notebook_draws_fails(tmp_path, cb):
     nb = notebook(md("# A"), code(image()))
     html = make_book(tmp_path, {"notebooks/a.html": page("<h1>A</h1>")}, {"notebooks/a": nb})
     assert cb.check(str(html)) == [
@@ -218,7 +213,7 @@ def test_a_page_without_the_figure_its_notebook_draws_fails(tmp_path):
     assert cb.check(str(html)) == []
 
 
-def test_a_page_without_the_glued_figure_it_references_fails(tmp_path):
+def test_a_page_without_the_glued_figure_it_references_fails(tmp_path, cb):
     refers = notebook(md("```{glue:figure} fig\n```"))
     html = make_book(tmp_path, {"notebooks/a.html": page("<h1>A</h1>")}, {"notebooks/a": refers},
                      glue={"notebooks/a": glue_json(fig="image/png")})
@@ -230,14 +225,14 @@ def test_a_page_without_the_glued_figure_it_references_fails(tmp_path):
     assert cb.check(str(html)) == []
 
 
-def test_a_notebook_page_without_its_executed_notebook_fails(tmp_path):
+def test_a_notebook_page_without_its_executed_notebook_fails(tmp_path, cb):
     html = make_book(tmp_path, {"notebooks/a.html": GOOD_PAGE}, {"notebooks/a": GOOD_NB})
     (tmp_path / "_build" / "jupyter_execute" / "notebooks" / "a.ipynb").unlink()
     [problem] = cb.check(str(html))
     assert problem.startswith("notebooks/a.html: its executed notebook") and "missing" in problem
 
 
-def test_the_earlier_checks_still_hold(tmp_path):
+def test_the_earlier_checks_still_hold(tmp_path, cb):
     html = make_book(tmp_path, {"notebooks/a.html": GOOD_PAGE.replace(
         "<h1>A</h1>", '<script src="https://cdn.example/x.js"></script>'
                       "\n| --- | --- |\n")}, {"notebooks/a": GOOD_NB}, math_page=False)
@@ -249,7 +244,7 @@ def test_the_earlier_checks_still_hold(tmp_path):
 
 # ------------------------------------------------------------------ browser checks
 
-def need_browser():
+def need_browser(cb):
     why = cb.browser_missing()
     if why:
         if os.environ.get("FLEXEXO_REQUIRE_BROWSER") == "1":
@@ -287,8 +282,8 @@ def landing(links):
                 "</td></tr></table></div>")
 
 
-def test_the_browser_passes_a_good_book(tmp_path):
-    need_browser()
+def test_the_browser_passes_a_good_book(tmp_path, cb):
+    need_browser(cb)
     head = mathjax_head()
     math = ('<p><span class="math notranslate nohighlight">\\(x^2 + \\dot q\\)</span></p>'
             '<div class="math notranslate nohighlight">\\[\\begin{aligned} a &= b\\\\ c &= d'
@@ -331,8 +326,8 @@ def loopback_png():
         thread.join(timeout=5)
 
 
-def test_the_browser_fails_each_bad_page(tmp_path, loopback_png):
-    need_browser()
+def test_the_browser_fails_each_bad_page(tmp_path, loopback_png, cb):
+    need_browser(cb)
     head = mathjax_head()
     url, hits = loopback_png
     pages = {
@@ -376,8 +371,8 @@ def test_the_browser_fails_each_bad_page(tmp_path, loopback_png):
     assert hits == [], "the browser reached a server: networking was not off"
 
 
-def test_the_browser_checks_the_verdict_matrix_links(tmp_path):
-    need_browser()
+def test_the_browser_checks_the_verdict_matrix_links(tmp_path, cb):
+    need_browser(cb)
     html = make_book(tmp_path, {
         "book/intro.html": landing(["../notebooks/a.html#sec-one", "../notebooks/gone.html",
                                     "../notebooks/a.html#no-such-anchor", "https://example.org/"]),

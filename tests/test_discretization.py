@@ -12,10 +12,7 @@ Euler's does.
 """
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -272,16 +269,9 @@ def test_bad_discretization_names_are_refused(bad):
             make()
 
 
-def test_public_docstrings_document_their_parameters():
+def test_public_docstrings_document_their_parameters(load_module):
     # the checker of tests/test_docstrings.py, applied to this module
-    path = Path(__file__).with_name("test_docstrings.py")
-    spec = importlib.util.spec_from_file_location("_docstring_checks", path)
-    checks = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = checks              # its dataclasses look themselves up there
-    try:
-        spec.loader.exec_module(checks)
-    finally:
-        del sys.modules[spec.name]
+    checks = load_module("tests/test_docstrings.py", "_docstring_checks")
     problems = [pr for name in dz.__all__ if callable(getattr(dz, name))
                 for pr in checks.check_function(getattr(dz, name), f"flexexo.discretization.{name}")]
     assert not problems, "\n".join(problems)

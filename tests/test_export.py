@@ -6,7 +6,6 @@ Case 2 with its actuator fault. Every test that compiles C skips, with the
 reason, where no C compiler is installed.
 """
 import importlib
-import importlib.util
 import re
 import shutil
 import subprocess
@@ -25,14 +24,6 @@ cli = importlib.import_module("flexexo.__main__")
 REPLAY_TOL = export.REPLAY_TOL
 CONTROLLERS = ("PID", "STSMC", "ISTSMC")
 CASES = ("case4", "case2")
-
-
-def _load(path: Path, name: str):
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod  # its dataclasses look their module up there
-    spec.loader.exec_module(mod)
-    return mod
 
 
 @pytest.fixture(scope="module")
@@ -438,8 +429,8 @@ def test_cli_help_documents_the_exit_codes(tmp_path):
 
 # --------------------------------------------------------------------------- docs and benchmark
 
-def test_the_module_documents_its_parameters():
-    checker = _load(ROOT / "tests" / "test_docstrings.py", "docstring_checker")
+def test_the_module_documents_its_parameters(load_module):
+    checker = load_module("tests/test_docstrings.py", "docstring_checker")
     problems = []
     for name in export.__all__:
         obj = getattr(export, name)
@@ -452,16 +443,16 @@ def test_the_module_documents_its_parameters():
     assert problems == [], "\n".join(problems)
 
 
-def test_quick_benchmark_runs(cc, capsys):
+def test_quick_benchmark_runs(cc, capsys, load_module):
     """The smoke run times every controller and judges nothing (no timing is asserted)."""
-    bench = _load(ROOT / "benchmarks" / "bench_export_c.py", "bench_export_c")
+    bench = load_module("benchmarks/bench_export_c.py")
     assert bench.main(["--quick"]) == 0
     out = capsys.readouterr().out
     assert out.count("step in C") == 3 and "target met" not in out
 
 
-def test_benchmark_exit_status_follows_the_target(monkeypatch, capsys):
-    bench = _load(ROOT / "benchmarks" / "bench_export_c.py", "bench_export_c")
+def test_benchmark_exit_status_follows_the_target(monkeypatch, capsys, load_module):
+    bench = load_module("benchmarks/bench_export_c.py")
     fast = {"PID": {"mean": 1e-7, "worst": 2e-7, "samples": 10}}
     slow = {**fast, "ISTSMC": {"mean": 1e-4, "worst": 2 * bench.TARGET_STEP_S, "samples": 10}}
     for m, code in ((fast, 0), (slow, 1)):

@@ -10,9 +10,7 @@
 * the compiled loop, CasADi's virtual machine and the Python loop agree.
 """
 import functools
-import importlib.util
 import math
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -229,12 +227,9 @@ def test_compiled_vm_and_python_agree():
 
 
 @pytest.mark.slow
-def test_quick_benchmark_runs(capsys):
+def test_quick_benchmark_runs(capsys, load_module):
     """The benchmark's smoke run runs end to end and judges accuracy only (exit 0)."""
-    path = Path(__file__).resolve().parent.parent / "benchmarks" / "bench_friction.py"
-    spec = importlib.util.spec_from_file_location("bench_friction", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = load_module("benchmarks/bench_friction.py")
     assert bench.main(["--quick"]) == 0
     out = capsys.readouterr().out
     assert "at least as accurate" in out and "targets met" not in out
