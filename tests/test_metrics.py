@@ -34,6 +34,8 @@ def test_settling_time_is_the_first_sample_after_the_last_excursion():
     assert metrics.settling_time(t, y, 1.0, band=0.02, y0=0.0) == pytest.approx(0.6, abs=1e-12)
     # from a later start, the same instant, less the start
     assert metrics.settling_time(t, y, 1.0, band=0.02, y0=0.0, t_start=0.2) == pytest.approx(0.4, abs=1e-12)
+    # a step from 0.5 to 1.5: the band is 2 % of the step (0.02), not of the target
+    assert metrics.settling_time(t, 0.5 + y, 1.5, band=0.02, y0=0.5) == pytest.approx(0.6, abs=1e-12)
     # the last sample outside: never settles
     assert metrics.settling_time(t, np.append(y[:-1], 1.1), 1.0, y0=0.0) == math.inf
 
