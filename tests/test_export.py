@@ -6,7 +6,6 @@ Case 2 with its actuator fault. Every test that compiles C skips, with the
 reason, where no C compiler is installed.
 """
 import importlib
-import importlib.util
 import re
 import shutil
 import subprocess
@@ -27,14 +26,6 @@ cli = importlib.import_module("flexexo.__main__")
 REPLAY_TOL = export.REPLAY_TOL
 CONTROLLERS = ("PID", "STSMC", "ISTSMC")
 CASES = ("case4", "case2")
-
-
-def _load(path: Path, name: str):
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod  # its dataclasses look their module up there
-    spec.loader.exec_module(mod)
-    return mod
 
 
 @pytest.fixture(scope="module")
@@ -67,12 +58,31 @@ def exports(assumptions, tmp_path_factory):
             for name, ctrl in assumptions.controllers().items()}
 
 
-def test_the_tolerance_is_the_one_asked_for():
-    assert REPLAY_TOL == 1e-12  # |Δτ| ≤ 1e-12·max(1, |τ|): loosening it is a decision, not a fix
-
-
 def _rel(a, b):
     return float(np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b))))
+
+
+def test_the_replay_comparison_tells_a_wrong_torque_from_round_off(cc, assumptions, runs,
+                                                                   exports, tmp_path):
+    """The check every replay test makes, ``_rel(τ_C, τ_py) <= REPLAY_TOL`` (per sample and
+    joint, relative to max(1, |τ|)), on a real replay: one torque moved by 10 × the tolerance
+    is a mismatch, moved by a tenth of it is not; and an export whose gain k1 differs by one
+    part in 10⁹ (a wrong constant, far above round-off) is a mismatch."""
+    run = runs["case4"]["ISTSMC"]
+    csv = run.to_csv(tmp_path / "run.csv")
+    tau_py = export.replay_python(assumptions.controllers()["ISTSMC"], run.y, run.ref)
+    tau_c = export.replay_c(exports["ISTSMC"], csv, cc=cc)
+    assert _rel(tau_c, tau_py) <= REPLAY_TOL
+    i = int(np.argmax(np.abs(tau_py[:, 1])))
+    assert abs(tau_py[i, 1]) > 1.0  # the relative part of the tolerance is what is tested
+    for factor, agrees in ((10.0, False), (0.1, True)):
+        moved = tau_c.copy()
+        moved[i, 1] += factor * REPLAY_TOL * abs(tau_py[i, 1])
+        assert (_rel(moved, tau_py) <= REPLAY_TOL) is agrees, factor
+    ctrl = assumptions.controllers()["ISTSMC"]
+    off = export.export_c(ctrl.replace(k1=ctrl.k1 * (1 + 1e-9)), tmp_path / "off", name="off")
+    err = _rel(export.replay_c(off, csv, cc=cc), tau_py)
+    assert err > 10 * REPLAY_TOL, f"a gain off by 1e-9 gave |Δτ|/max(1,|τ|) = {err:.3g}"
 
 
 # --------------------------------------------------------------------------- replay
@@ -421,8 +431,8 @@ def test_cli_help_documents_the_exit_codes(tmp_path):
 
 # --------------------------------------------------------------------------- docs and benchmark
 
-def test_the_module_documents_its_parameters():
-    checker = _load(ROOT / "tests" / "test_docstrings.py", "docstring_checker")
+def test_the_module_documents_its_parameters(load_module):
+    checker = load_module("tests/test_docstrings.py", "docstring_checker")
     problems = []
     for name in export.__all__:
         obj = getattr(export, name)
@@ -435,16 +445,16 @@ def test_the_module_documents_its_parameters():
     assert problems == [], "\n".join(problems)
 
 
-def test_quick_benchmark_runs(cc, capsys):
+def test_quick_benchmark_runs(cc, capsys, load_module):
     """The smoke run times every controller and judges nothing (no timing is asserted)."""
-    bench = _load(ROOT / "benchmarks" / "bench_export_c.py", "bench_export_c")
+    bench = load_module("benchmarks/bench_export_c.py")
     assert bench.main(["--quick"]) == 0
     out = capsys.readouterr().out
     assert out.count("step in C") == 3 and "target met" not in out
 
 
-def test_benchmark_exit_status_follows_the_target(monkeypatch, capsys):
-    bench = _load(ROOT / "benchmarks" / "bench_export_c.py", "bench_export_c")
+def test_benchmark_exit_status_follows_the_target(monkeypatch, capsys, load_module):
+    bench = load_module("benchmarks/bench_export_c.py")
     fast = {"PID": {"mean": 1e-7, "worst": 2e-7, "samples": 10}}
     slow = {**fast, "ISTSMC": {"mean": 1e-4, "worst": 2 * bench.TARGET_STEP_S, "samples": 10}}
     for m, code in ((fast, 0), (slow, 1)):
