@@ -1,12 +1,12 @@
-"""The verdict rules of flexexo.claims at their edges: each band is closed where the rule says
+"""The verdict rules of flexexo.reproduction.claims at their edges: each band is closed where the rule says
 so, and a value one ulp beyond an edge is in the next band. Fast; no runs."""
 import math
 
 import numpy as np
 import pytest
 
-from flexexo import claims
-from flexexo.claims import judge_at_most, judge_number, judge_order, judge_zero
+from flexexo.reproduction import claims
+from flexexo.reproduction.claims import judge_at_most, judge_number, judge_order, judge_zero
 
 
 def _up(x):
