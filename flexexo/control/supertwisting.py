@@ -235,7 +235,7 @@ class STSMC(ISTSMC):
     ----------
     lam : float
         −1/2, fixed by the class: not an argument, and
-        :meth:`~Controller.replace` refuses it.
+        :meth:`~flexexo.control.base.Controller.replace` refuses it.
     exponent : float or None
         1.0 with ``paper_exponent``, else None (the proportional exponent is
         then ``1+λ = 1/2``); derived from ``paper_exponent``, not an argument.

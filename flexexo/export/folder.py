@@ -210,7 +210,7 @@ def export_c(controller: Controller, out, *, name: str | None = None,
         If ``controller`` is not a Controller (or its law or initial state
         cannot be exported), ``name`` is not a C identifier or its files
         would collide with the export's own, ``params`` is not one of
-        :data:`PARAMS_MODES`, or ``out`` is a file, holds a file no export
+        ``PARAMS_MODES``, or ``out`` is a file, holds a file no export
         wrote or one changed since (the message names them), or holds the
         harness of a controller exported under another name.
     OSError

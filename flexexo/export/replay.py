@@ -19,7 +19,7 @@ __all__ = ["build_harness", "replay_c", "replay_python", "time_step"]
 # --------------------------------------------------------------------------- building and replaying
 
 def build_harness(export: CExport, cc: str | None = None, output=None) -> Path:
-    """Compile the replay harness of ``export`` with :data:`STRICT_CFLAGS`.
+    """Compile the replay harness of ``export`` with ``STRICT_CFLAGS``.
 
     Parameters
     ----------
@@ -198,7 +198,7 @@ def time_step(export: CExport, y, ref, *, repeats: int = 20,
               cc: str | None = None) -> tuple[float, float]:
     """Time one ``<name>_step`` of ``export`` in C, on recorded measurements and references.
 
-    A timing program is built against the export's source with :data:`STRICT_CFLAGS` (and
+    A timing program is built against the export's source with ``STRICT_CFLAGS`` (and
     ``-D_POSIX_C_SOURCE=199309L`` for the monotonic clock), in a temporary folder. It
     steps the controller through the rows of ``y`` and ``ref`` in order, ``repeats``
     times, each time from ``reset``, and reads the monotonic clock around every step. A

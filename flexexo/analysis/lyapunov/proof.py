@@ -1,6 +1,6 @@
 """Each step of the proof of Theorem 1 where a lemma is applied, Eqs. (15)–(28), sampled as printed.
 
-A registry of the steps (:data:`PROOF_STEPS`), each inequality's two sides at
+A registry of the steps (``PROOF_STEPS``), each inequality's two sides at
 sampled points, its margin, the region where it fails, and the gain
 conditions that the proof's steps need (ε1, ε23, the smallest k1).
 """
@@ -390,7 +390,7 @@ def proof_step_sides(key, points, eps1=None, eps23=None, c2=1.0, sigma=0.5, mu=1
     Parameters
     ----------
     key : str
-        The ``key`` of a :class:`ProofStep` of :data:`PROOF_STEPS`.
+        The ``key`` of a :class:`ProofStep` of ``PROOF_STEPS``.
     points : dict
         As returned by :func:`proof_points`.
     eps1 : float or array_like, optional
@@ -431,7 +431,7 @@ def proof_step_margin(key, points, **options):
     Parameters
     ----------
     key : str
-        The ``key`` of a :class:`ProofStep` of :data:`PROOF_STEPS`.
+        The ``key`` of a :class:`ProofStep` of ``PROOF_STEPS``.
     points : dict
         As returned by :func:`proof_points`.
     **options
