@@ -37,9 +37,9 @@ def before_scenarios() -> list:
 def _task(args):
     key, seed = args
     sc = next(s for s in before_scenarios() if s.key == key)
-    n = reproduce.run_scenario(sc, seed)
+    n = reproduce.run_scenario(sc, seed).to_json()
     n.pop("runs")  # each run's record (messages, loss measures) is in the reproduction itself
-    return key, seed, reproduce._json_safe(n)
+    return key, seed, n
 
 
 def record(workers: int = 2) -> dict:

@@ -16,22 +16,23 @@ import json
 import tempfile
 from pathlib import Path
 
-from flexexo.reproduction import claims, reproduce
+from flexexo.reproduction import cases, claims, reproduce
+from flexexo.reproduction.numbers_file import load_numbers
 from flexexo.reproduction.scenarios import SCENARIOS
 
 OUT = Path(__file__).resolve().parent.parent / "book" / "data" / "verdict_revisions.json"
 
 
 def _rerun(attr: str, old, workers):
-    """The verdict table with ``reproduce.<attr>`` set back to ``old`` (runs again)."""
-    new = getattr(reproduce, attr)
-    setattr(reproduce, attr, old)
+    """The verdict table with ``cases.<attr>`` set back to ``old`` (runs again)."""
+    new = getattr(cases, attr)
+    setattr(cases, attr, old)
     try:
         with tempfile.TemporaryDirectory() as tmp:
             return reproduce.run_all(Path(tmp) / "out", workers=workers, save_runs=False,
                                      progress=False).verdict_table()
     finally:
-        setattr(reproduce, attr, new)
+        setattr(cases, attr, new)
 
 
 def _rejudge_number_band(numbers):
@@ -71,7 +72,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         matrix = reproduce.run_all(Path(tmp) / "now", workers=args.workers, save_runs=False,
                                    progress=False)
-        numbers = json.loads((Path(tmp) / "now" / "numbers.json").read_text())
+        numbers = load_numbers(Path(tmp) / "now" / "numbers.json")
     now = matrix.verdict_table()
     depends = []
     for cid, what, how in REVERTS:

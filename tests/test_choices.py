@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexexo.reproduction import choices, claims, reproduce
+from flexexo.reproduction import cases, choices, claims, plausibility, reproduce, rules
 
 ROOT = Path(__file__).resolve().parent.parent
 REVISIONS = ROOT / "book" / "data" / "verdict_revisions.json"
@@ -26,7 +26,7 @@ def _numeric_constants(module):
             yield name, val
 
 
-@pytest.mark.parametrize("module", [reproduce, claims], ids=lambda m: m.__name__)
+@pytest.mark.parametrize("module", [cases, plausibility, rules], ids=lambda m: m.__name__)
 def test_every_numeric_constant_the_verdicts_read_is_dated(module):
     dated = {c.name.rsplit(".", 1)[-1]: c for c in choices.CHOICES}
     for name, val in _numeric_constants(module):

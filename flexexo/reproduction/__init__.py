@@ -1,7 +1,10 @@
 """The paper's cases reproduced and judged.
 
-``scenarios`` (the readings of the platform), ``claims`` (the paper's claims and
-the rules that judge them), ``reproduce`` (every case under every scenario),
-``report`` (the book's tables and figures) and ``choices`` (the choices that
-were revised, with the verdicts they moved).
+``scenarios`` (the readings of the platform), ``cases`` (how each case runs and
+what it measures), ``numbers`` and ``numbers_file`` (those numbers, typed, and
+``numbers.json``), ``plausibility``, ``rules`` and ``claims`` (the verdict rules
+and the paper's claims), ``choices`` (the choices that were revised, with the
+verdicts they moved), ``matrix`` (every claim under every scenario),
+``reproduce`` (every case under every scenario, run and published), and for the
+book ``tables``, ``figures``, ``case_page`` and ``report``.
 """

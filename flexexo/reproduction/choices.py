@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from flexexo.reproduction import claims, reproduce, scenarios
+from flexexo.reproduction import cases, plausibility, rules, scenarios
 from flexexo.sim import loss
 
 __all__ = ["Choice", "CHOICES", "FIRST_VERDICTS", "SAME_COMMIT", "choices_table"]
@@ -37,7 +37,7 @@ class Choice:
     Attributes
     ----------
     name : str
-        Where it lives in the code, e.g. ``"flexexo.reproduction.reproduce.RMSE_WINDOW"``.
+        Where it lives in the code, e.g. ``"flexexo.reproduction.cases.RMSE_WINDOW"``.
     value : object
         Its value, read from the code.
     unit : str
@@ -63,45 +63,46 @@ class Choice:
     moved: str = ""
 
 
-_R, _C, _S, _L = "flexexo.reproduction.reproduce.", "flexexo.reproduction.claims.", "flexexo.reproduction.scenarios.", "flexexo.sim.loss."
+_R, _P, _C = "flexexo.reproduction.cases.", "flexexo.reproduction.plausibility.", "flexexo.reproduction.rules."
+_S, _L = "flexexo.reproduction.scenarios.", "flexexo.sim.loss."
 _CRIT = loss.DEFAULT_LOSS
 
 #: The table, by kind.
 CHOICES = (
     # Windows
-    Choice(_R + "T_STEP", reproduce.T_STEP, "s", "window", "Case 1's horizon",
+    Choice(_R + "T_STEP", cases.T_STEP, "s", "window", "Case 1's horizon",
            "long enough for the slowest tracking time the paper reports (0.7 s) many times over",
            FIRST_VERDICTS, SAME_COMMIT),
-    Choice(_R + "T_FAULT", reproduce.T_FAULT, "s", "window", "Case 2's horizon",
+    Choice(_R + "T_FAULT", cases.T_FAULT, "s", "window", "Case 2's horizon",
            "the fault at 5.9 s and six seconds after it for the recovery", FIRST_VERDICTS, SAME_COMMIT),
-    Choice(_R + "T_SINE", reproduce.T_SINE, "s", "window", "horizon of Cases 3, 4 and the sweep",
+    Choice(_R + "T_SINE", cases.T_SINE, "s", "window", "horizon of Cases 3, 4 and the sweep",
            "the time axis of Figures 5–7", FIRST_VERDICTS, SAME_COMMIT),
-    Choice(_R + "TS_SWEEP", reproduce.TS_SWEEP, "s", "window",
+    Choice(_R + "TS_SWEEP", cases.TS_SWEEP, "s", "window",
            "the sample times of the sampling sweep (contribution 3)",
            "from a tenth of Table 1's sample time to twice it",
            FIRST_VERDICTS, SAME_COMMIT),
-    Choice(_R + "RMSE_WINDOW", reproduce.RMSE_WINDOW, "s", "window",
+    Choice(_R + "RMSE_WINDOW", cases.RMSE_WINDOW, "s", "window",
            "Case 4's RMS errors and the reversals they are read at",
            "after the start-up, in which every law catches up with a reference that already moves; "
            "over 0–20 s instead, C4-smaller-error's gaps as first designed were below 5 %",
            FIRST_VERDICTS, SAME_COMMIT),
-    Choice(_R + "STEADY", reproduce.STEADY, "s", "window", "Case 4's steady-state error",
+    Choice(_R + "STEADY", cases.STEADY, "s", "window", "Case 4's steady-state error",
            "the second half of the run", FIRST_VERDICTS, SAME_COMMIT),
-    Choice(_R + "CASE3_WINDOW", reproduce.CASE3_WINDOW, "s", "window",
+    Choice(_R + "CASE3_WINDOW", cases.CASE3_WINDOW, "s", "window",
            "Case 3's chattering and RMS error", "after the start-up transient", FIRST_VERDICTS,
            SAME_COMMIT),
-    Choice(_R + "SAMPLING_FROM", reproduce.SAMPLING_FROM, "s", "window",
+    Choice(_R + "SAMPLING_FROM", cases.SAMPLING_FROM, "s", "window",
            "where the sampling sweep's RMS error starts", "after the start-up transient",
            FIRST_VERDICTS, SAME_COMMIT),
-    Choice(_R + "REVERSAL_FROM", reproduce.REVERSAL_FROM, "s", "window",
+    Choice(_R + "REVERSAL_FROM", cases.REVERSAL_FROM, "s", "window",
            "where Case 4's largest error is looked for",
            "after 2 s the largest error was the tail of the start-up transient, not a reversal's",
            "98941bb", "moved from 2 s to 5 s after the first ladder run was seen"),
-    Choice(_R + "REVERSAL_WINDOW", reproduce.REVERSAL_WINDOW, "s", "window",
+    Choice(_R + "REVERSAL_WINDOW", cases.REVERSAL_WINDOW, "s", "window",
            "how near a reversal the largest error must lie", "a quarter of the time between a "
            "reversal and the next zero crossing of the reference's rate is about 1.6 s; half a "
            "second is well inside it", FIRST_VERDICTS, SAME_COMMIT),
-    Choice(_R + "PEAK_BAND", reproduce.PEAK_BAND, "", "window",
+    Choice(_R + "PEAK_BAND", cases.PEAK_BAND, "", "window",
            "samples within this fraction of the largest |e1| all count as the largest",
            "on a plateau, which sample is largest is a matter of rounding", "90bff99",
            "set after a change in the last bits of sine and cosine flipped a verdict"),
@@ -109,23 +110,23 @@ CHOICES = (
            "the window around each reversal in which the reversal error is read",
            "a quarter of a second either side of the reference's turning point", "1ab1703", ""),
     # Bands
-    Choice(_C + "NUMBER_BAND", claims.NUMBER_BAND, "×", "band",
+    Choice(_C + "NUMBER_BAND", rules.NUMBER_BAND, "×", "band",
            "a stated number is reproduced within this factor either way",
            "the paper's numbers are read off its figures", "98941bb",
            "tightened after the first verdicts were seen: the first study's band was [0.5, 1.5]"),
-    Choice(_C + "PARTLY_BAND", claims.PARTLY_BAND, "×", "band",
+    Choice(_C + "PARTLY_BAND", rules.PARTLY_BAND, "×", "band",
            "... and partly within this one", "the same order of size", "98941bb",
            "set after the first verdicts were seen; 'partly' first meant 'the direction holds'"),
-    Choice(_C + "ZERO_REPRODUCED", claims.ZERO_REPRODUCED, "%", "band",
+    Choice(_C + "ZERO_REPRODUCED", rules.ZERO_REPRODUCED, "%", "band",
            "'no overshoot' holds up to this overshoot", "a percent of the step: invisible on the "
            "paper's figures", FIRST_VERDICTS, SAME_COMMIT),
-    Choice(_C + "ZERO_PARTLY", claims.ZERO_PARTLY, "%", "band", "... and partly up to this one",
+    Choice(_C + "ZERO_PARTLY", rules.ZERO_PARTLY, "%", "band", "... and partly up to this one",
            "a small overshoot, a fraction of the PID's 11 %", "98941bb", _AFTER_FIRST),
-    Choice(_C + "MIN_EFFECT", claims.MIN_EFFECT, "", "band",
+    Choice(_C + "MIN_EFFECT", rules.MIN_EFFECT, "", "band",
            "an ordering's median difference must exceed this fraction of the quantities' size",
            "a difference of a few per cent could not be read off the paper's figures", "98941bb",
            _AFTER_FIRST),
-    Choice(_C + "SPREAD", claims.SPREAD, "%", "band",
+    Choice(_C + "SPREAD", rules.SPREAD, "%", "band",
            "the percentiles of the seeds' values a rule judges",
            "a verdict must hold for nearly every seed, not for their mean", "bd91468",
            _THIS_REVISION),
@@ -133,13 +134,13 @@ CHOICES = (
            "band", "'tracks': the error stays within this fraction of the amplitude",
            "the usual 5 % settling band", FIRST_VERDICTS, SAME_COMMIT),
     # Floors
-    Choice(_C + "ANGLE_FLOOR", claims.ANGLE_FLOOR, "°", "floor",
+    Choice(_C + "ANGLE_FLOOR", rules.ANGLE_FLOOR, "°", "floor",
            "the smallest angle difference an ordering can rest on",
            "one count of the joint encoder (4096 per revolution)", "bd91468", _THIS_REVISION),
-    Choice(_C + "TIME_FLOOR", claims.TIME_FLOOR, "s", "floor",
+    Choice(_C + "TIME_FLOOR", rules.TIME_FLOOR, "s", "floor",
            "the smallest time difference an ordering can rest on", "one sample time (Table 1)",
            "bd91468", _THIS_REVISION),
-    Choice(_C + "TORQUE_RESOLUTION", claims.TORQUE_RESOLUTION, "N·m", "floor",
+    Choice(_C + "TORQUE_RESOLUTION", rules.TORQUE_RESOLUTION, "N·m", "floor",
            "one step of the torque command; per sample time, the floor of torque-variation "
            "orderings", "a 12-bit command over the assumed drive's ±30 N·m", "bd91468",
            _THIS_REVISION),
@@ -156,17 +157,17 @@ CHOICES = (
     Choice(_L + "LossCriterion.torque_time", _CRIT.torque_time, "s", "limit",
            "a torque pinned at the drive's limit this long has lost the arm",
            "a drive gives its peak only briefly", "d11d32e", _THIS_REVISION),
-    Choice(_R + "WINDUP_LIMIT", reproduce.WINDUP_LIMIT, "rad", "limit",
+    Choice(_P + "WINDUP_LIMIT", plausibility.WINDUP_LIMIT, "rad", "limit",
            "plausibility: the largest credible spring wind-up", "half a turn", "98941bb",
            _AFTER_FIRST),
-    Choice(_R + "SPEED_LIMIT", round(reproduce.SPEED_LIMIT, 4), "rad/s", "limit",
+    Choice(_P + "SPEED_LIMIT", round(plausibility.SPEED_LIMIT, 4), "rad/s", "limit",
            "plausibility: the largest motor speed at the reducer output",
            "8000 rpm no-load behind the assumed 30:1 reducer", "98941bb", _AFTER_FIRST),
     Choice(_S + "TORQUE_LIMIT", scenarios.TORQUE_LIMIT, "N·m", "limit",
            "the drive's peak torque: simulated from '+ sensing' on, and a plausibility criterion",
            "about 2.4 times the torque that holds the arm horizontal", "98941bb",
            _AFTER_FIRST + "; a plausibility criterion since this revision"),
-    Choice(_R + "TRACKS_FRACTION", reproduce.TRACKS_FRACTION, "", "limit",
+    Choice(_R + "TRACKS_FRACTION", cases.TRACKS_FRACTION, "", "limit",
            "'tracks Case 4': RMS error below this fraction of each amplitude (plausibility, and "
            "the premise of Case 4's comparisons)", "an error of a tenth of the motion is no "
            "longer tracking it", "98941bb", _AFTER_FIRST),

@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexexo.control import ISTSMC, PID, STSMC
+from flexexo.reproduction._keyed import lookup
 from flexexo.control.differentiators import FilteredDifference, LevantDifferentiator
 from flexexo.paper import TABLE1, TABLE2, surface_gains
 from flexexo.model.params import Params
@@ -407,7 +408,7 @@ AS_PRINTED = Assumptions()
 #: chosen, but not before every verdict under them had been seen: the first was the old
 #: base, and the third had been seen to reproduce C2-ISTSMC. The order is the text's. The
 #: base is the first that passes every plausibility criterion
-#: (:func:`flexexo.reproduction.reproduce.plausibility`); a test checks that each candidate before it
+#: (:func:`flexexo.reproduction.plausibility.plausibility`); a test checks that each candidate before it
 #: fails one. ``(key, assumptions, what it contradicts)``.
 BASE_CANDIDATES = (
     ("as printed", AS_PRINTED,
@@ -584,10 +585,7 @@ def scenario(key: str) -> Scenario:
     ValueError
         If no scenario has this key.
     """
-    for s in SCENARIOS:
-        if s.key == key:
-            return s
-    raise ValueError(f"key: expected one of {[s.key for s in SCENARIOS]}, got {key!r}")
+    return lookup(SCENARIOS, "key", key, "key")
 
 
 def sine_reference() -> Reference:
