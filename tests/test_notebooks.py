@@ -169,3 +169,24 @@ def test_a_notebook_run_under_agg_still_has_its_figure(tmp_path):
     images = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
               if any(k.endswith("image/png") for k in o.get("data", {}))]
     assert images, "no image output: the notebook did not select the inline backend"
+
+
+CASE_CHAPTERS = [ROOT / "notebooks" / f"{n}.ipynb" for n in ("11_case1", "12_case2", "13_case3", "14_case4")]
+
+
+@pytest.mark.parametrize("nb", CASE_CHAPTERS, ids=lambda p: p.name)
+def test_a_case_chapter_is_its_prose_and_a_few_calls(nb):
+    """At most 15 lines of code in all, none over 100 characters (flexexo.reproduction.case_page)."""
+    cells = json.loads(nb.read_text())["cells"]
+    lines = [line for c in cells if c["cell_type"] == "code"
+             for line in "".join(c["source"]).splitlines() if line.strip()]
+    assert len(lines) <= 15, f"{nb.name}: {len(lines)} lines of code"
+    assert all(len(line) <= 100 for line in lines), [line for line in lines if len(line) > 100]
+
+
+@pytest.mark.parametrize("nb", NOTEBOOKS, ids=lambda p: p.name)
+def test_no_notebook_spells_the_reproduction_folder(nb):
+    """The folder is found in one place, flexexo.reproduction.reproduce.book_reproduction."""
+    cells = json.loads(nb.read_text())["cells"]
+    code = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "code")
+    assert "_build" not in code and "reproduction\")" not in code, nb.name

@@ -10,6 +10,8 @@ import pytest
 
 import flexexo as fx
 from flexexo.reproduction import claims, reproduce, report
+from flexexo.reproduction import numbers as N
+from flexexo.reproduction.numbers import from_json
 from flexexo.reproduction.claims import CLAIMS, judge, judge_number, judge_order
 from flexexo.reproduction import scenarios as scenarios_module
 from flexexo.reproduction.scenarios import LADDER, SCENARIOS, scenario
@@ -78,8 +80,9 @@ def test_numbers_recomputed_from_saved_runs(reproduction):
         for case in ("case1", "case2", "case3", "case4"):
             runs = report.load_runs(out, s.key, case)
             fresh = reproduce.case_numbers(case, runs, s.assumptions)
-            saved = numbers[s.key][0][case]
-            _assert_close(fresh, saved, f"{s.key}/{case}")
+            saved = numbers[s.key][0].case(case)
+            assert type(fresh) is type(saved), (s.key, case)
+            _assert_close(from_json(fresh.to_json()), from_json(saved.to_json()), f"{s.key}/{case}")
 
 
 def _assert_close(a, b, where):
@@ -201,9 +204,9 @@ def test_the_numbers_before_the_friction_revision_are_the_old_integration():
     assert all(len(data["numbers"][s.key]) == len(s.assumptions.seeds) for s in friction)
     sc = scenario("first-baseline")
     old = dataclasses.replace(sc, assumptions=sc.assumptions.replace(integrator="rk4"))
-    rerun = reproduce.run_scenario(old, 0)
+    rerun = reproduce.run_scenario(old, 0).to_json()
     rerun.pop("runs")  # not kept in the file (the script drops it)
-    rerun = json.loads(json.dumps(reproduce._json_safe(rerun)))
+    rerun = json.loads(json.dumps(rerun))
     assert rerun == data["numbers"]["first-baseline"][0]
 
 
@@ -319,23 +322,28 @@ def test_a_plateau_cannot_place_the_largest_error():
     assert f"{reproduce.PEAK_BAND:.1%}".replace("%", " %") in how
 
 
-def _run(ok=True, t=20.0, status=None, **kw):
-    return {"ok": ok, "status": status or ("ok" if ok else "diverged"), "t_end": t, **kw}
+def _st(ok=True, t=20.0, status=None):
+    return {"ok": ok, "status": status or ("ok" if ok else "diverged"), "t_end": t}
 
 
 def _numbers(pid_ok=True, pid_t=20.0, st=0.5, ist=0.2, st_reached=True, ist_rms=0.5, st_ok=True,
              ist_ok=True):
-    c1 = {"PID": _run(pid_ok, pid_t, overshoot_pct=11.0, time_to_track_s=1.0, reached_band=True),
-          "STSMC": _run(overshoot_pct=0.0, time_to_track_s=st, reached_band=st_reached),
-          "ISTSMC": _run(overshoot_pct=0.0, time_to_track_s=ist, reached_band=True)}
-    c2 = {"PID": _run(pid_ok, pid_t, stable_before_fault=pid_t > 5.9,
-                      diverged_after_fault=pid_t > 5.9 and not pid_ok)}
-    c4run = lambda ok, rms, status=None: _run(ok, 20.0 if ok else 3.0, status, rmse_deg=[rms, rms],
-                                              tracks=rms < 1.5, time_to_track_s=1.0,
-                                              steady_error_deg=[rms, rms])
-    c4 = {"PID": c4run(pid_ok, 0.9), "STSMC": c4run(st_ok, 1.0, None if st_ok else "lost"),
-          "ISTSMC": c4run(ist_ok, ist_rms, None if ist_ok else "lost")}
-    return {"case1": c1, "case2": c2, "case4": c4}
+    """One seed's numbers, typed, with what the judge tests vary and fillers elsewhere."""
+    c1 = N.Case1Numbers(
+        N.Case1Run(**_st(pid_ok, pid_t), overshoot_pct=11.0, time_to_track_s=1.0, reached_band=True),
+        N.Case1Run(**_st(), overshoot_pct=0.0, time_to_track_s=st, reached_band=st_reached),
+        N.Case1Run(**_st(), overshoot_pct=0.0, time_to_track_s=ist, reached_band=True))
+    c2run = lambda ok=True, t=20.0: N.Case2Run(**_st(ok, t), stable_before_fault=t > 5.9,  # noqa: E731
+                                               diverged_after_fault=t > 5.9 and not ok,
+                                               band_deg=1.0, recovery_s=1.0)
+    c4run = lambda ok, rms, status=None: N.Case4Run(  # noqa: E731
+        **_st(ok, 20.0 if ok else 3.0, status), rmse_deg=(rms, rms), tracks=rms < 1.5,
+        time_to_track_s=1.0, steady_error_deg=(rms, rms))
+    c4 = N.Case4Numbers(c4run(pid_ok, 0.9), c4run(st_ok, 1.0, None if st_ok else "lost"),
+                        c4run(ist_ok, ist_rms, None if ist_ok else "lost"))
+    c3 = N.Case3Numbers(N.RunStatus(**_st()), (-0.45, -0.3, -0.1), (1.0, 1.0, 1.0), (1.0, 1.0, 1.0))
+    sw = N.SamplingNumbers(*(N.SamplingRun(**_st(), rmse_deg={"1": 1.0}, growth=1.0) for _ in "ab"))
+    return N.SeedNumbers(c1, N.Case2Numbers(c2run(pid_ok, pid_t), c2run(), c2run()), c3, c4, sw)
 
 
 def test_common_rules_are_applied_once():
@@ -385,7 +393,7 @@ def test_case4_torque_is_measured_net_of_gravity(reproduction):
             continue
         G = np.array([fx.gravity_vector(q, a.model()) for q in r.q])
         net = np.abs(r.tau - G).max(axis=0)
-        assert numbers["designed"][0]["case4"][name]["peak_torque_net_Nm"] == pytest.approx(net, rel=1e-12)
+        assert numbers["designed"][0].case4.run(name).peak_torque_net_Nm == pytest.approx(net, rel=1e-12)
         assert net[0] < 0.5 * np.abs(r.tau[:, 0]).max()  # joint 1's peak torque is mostly gravity
 
 
@@ -491,7 +499,7 @@ def test_every_run_of_every_seed_records_its_loss_measures_within_the_limits(rep
     for key, seeds in numbers.items():
         for seed, n in enumerate(seeds):
             for case in reproduce.CASES:
-                runs = n["runs"][case]
+                runs = n.runs[case]
                 assert runs, (key, seed, case)
                 for name, rec in runs.items():
                     assert {"max_abs_q_rad", "longest_error_over_s", "longest_pinned_s",
@@ -520,7 +528,7 @@ def test_the_base_is_the_first_candidate_that_passes_every_plausibility_criterio
     assert matrix.is_plausible("designed")
     for n in numbers["designed"]:
         for case in ("case1", "case2", "case3", "case4"):
-            for name, rec in n["runs"][case].items():
+            for name, rec in n.runs[case].items():
                 if rec["status"] == "ok":
                     assert rec["max_windup_rad"] <= math.pi, (case, name)
     assert matrix.plausible_rungs()[0].key == "designed"
@@ -572,3 +580,48 @@ def test_each_root_cause_decides_what_the_matrix_says_it_decides(reproduction):
     table = report.root_causes_table(matrix)
     assert table.split("\n\n")[0].count("\n") == len(report.ROOT_CAUSES) + 1
     assert " C1-" not in table and "Symbols: ✔ reproduced" in table
+
+
+# --------------------------------------------------------------------------- typed numbers
+def test_numbers_json_loads_back_into_the_dataclasses_it_was_written_from(reproduction):
+    """Every value of numbers.json, read into the dataclasses and written again, is the same."""
+    from flexexo.reproduction import numbers_file
+
+    out = reproduction[0]
+    raw = json.loads((out / "numbers.json").read_text())
+    loaded = numbers_file.load_numbers(out / "numbers.json")
+    assert sorted(loaded) == sorted(s.key for s in SCENARIOS)
+    assert all(isinstance(n, N.SeedNumbers) for seeds in loaded.values() for n in seeds)
+    assert numbers_file.numbers_to_json(loaded) == raw
+
+
+def test_case1_overshoot_recomputed_from_the_saved_runs(reproduction):
+    """Independently of flexexo.analysis.metrics: the largest excess of q2 over the step."""
+    out, _, numbers = reproduction
+    a = scenario("designed").assumptions
+    target = math.radians(a.step_deg)
+    for name, r in report.load_runs(out, "designed", "case1").items():
+        entry = numbers["designed"][0].case1.run(name)
+        if r.ok:
+            want = max(0.0, float(np.max(r.q[:, 1] - target))) / target * 100.0
+            assert entry.overshoot_pct == pytest.approx(want, rel=1e-12, abs=1e-12), name
+        else:
+            assert math.isnan(entry.overshoot_pct) and entry.status == r.status, name
+
+
+def test_the_case_pages_glue_every_name_their_prose_uses(reproduction):
+    """The names the case chapters' Markdown shows ({glue:figure}, {glue:text}) are the ones
+    their page glues: its figures, and for Case 2 the fault's budget."""
+    import re
+
+    from flexexo.reproduction import case_page
+
+    table, glued = case_page.fault_budget(reproduction[0])
+    assert table.count("\n| ") == 3 and all(isinstance(v, str) and v for v in glued.values())
+    for nb, case in (("11_case1", "case1"), ("12_case2", "case2"), ("13_case3", "case3"),
+                     ("14_case4", "case4")):
+        cells = json.loads((ROOT / "notebooks" / f"{nb}.ipynb").read_text())["cells"]
+        prose = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "markdown")
+        used = set(re.findall(r"\{glue:figure\}\s+(\w+)", prose) + re.findall(r"\{glue(?::\w+)?\}`(\w+)", prose))
+        made = {g for g, _, _ in case_page.CASE_PAGES[case].figures} | (set(glued) if case == "case2" else set())
+        assert used == made, (nb, sorted(used ^ made))
