@@ -58,8 +58,11 @@ def test_a_seed_round_trips_through_its_file_form():
 
 
 def test_numbers_are_frozen():
-    with pytest.raises(dataclasses.FrozenInstanceError):
-        _seed().case1.pid.ok = True
+    seed = _seed()
+    for obj, attr in ((seed, "case1"), (seed.case1, "pid"), (seed.case1.pid, "ok"),
+                      (seed.case3, "rmse_deg"), (seed.plausibility, "plausible")):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(obj, attr, None)
 
 
 def test_a_file_round_trips_and_carries_its_schema_version(tmp_path):

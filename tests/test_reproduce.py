@@ -598,15 +598,19 @@ def test_numbers_json_loads_back_into_the_dataclasses_it_was_written_from(reprod
 def test_case1_overshoot_recomputed_from_the_saved_runs(reproduction):
     """Independently of flexexo.analysis.metrics: the largest excess of q2 over the step."""
     out, _, numbers = reproduction
-    a = scenario("designed").assumptions
-    target = math.radians(a.step_deg)
-    for name, r in report.load_runs(out, "designed", "case1").items():
-        entry = numbers["designed"][0].case1.run(name)
-        if r.ok:
-            want = max(0.0, float(np.max(r.q[:, 1] - target))) / target * 100.0
-            assert entry.overshoot_pct == pytest.approx(want, rel=1e-12, abs=1e-12), name
-        else:
-            assert math.isnan(entry.overshoot_pct) and entry.status == r.status, name
+    finished = 0
+    for s in SCENARIOS:
+        target = math.radians(s.assumptions.step_deg)
+        for name, r in report.load_runs(out, s.key, "case1").items():
+            entry = numbers[s.key][0].case1.run(name)
+            assert entry.ok == r.ok and entry.status == r.status, (s.key, name)
+            if r.ok:
+                want = max(0.0, float(np.max(r.q[:, 1] - target))) / target * 100.0
+                assert entry.overshoot_pct == pytest.approx(want, rel=1e-12, abs=1e-12), (s.key, name)
+                finished += 1
+            else:
+                assert math.isnan(entry.overshoot_pct), (s.key, name)
+    assert finished >= 5  # the test sees runs that reached their step
 
 
 def test_the_case_pages_glue_every_name_their_prose_uses(reproduction):
@@ -617,7 +621,7 @@ def test_the_case_pages_glue_every_name_their_prose_uses(reproduction):
     from flexexo.reproduction import case_page
 
     table, glued = case_page.fault_budget(reproduction[0])
-    assert table.count("\n| ") == 3 and all(isinstance(v, str) and v for v in glued.values())
+    assert table.count("\n| ") == 4 and all(isinstance(v, str) and v for v in glued.values())
     for nb, case in (("11_case1", "case1"), ("12_case2", "case2"), ("13_case3", "case3"),
                      ("14_case4", "case4")):
         cells = json.loads((ROOT / "notebooks" / f"{nb}.ipynb").read_text())["cells"]
