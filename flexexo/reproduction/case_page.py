@@ -3,7 +3,7 @@
 Each case chapter (``notebooks/11_case1`` … ``14_case4``) is its prose and a
 few calls on :func:`case_page`'s :class:`CasePage`: :meth:`CasePage.figures`
 glues the chapter's figures under the names its prose shows, and
-:meth:`CasePage.downloads`, :meth:`CasePage.numbers` and
+:meth:`CasePage.downloads`, :meth:`CasePage.numbers_table` and
 :meth:`CasePage.verdicts` display the rest. What each chapter shows, its
 columns and its numbers, is :data:`CASE_PAGES`; the reproduction is the
 book's (:func:`flexexo.reproduction.reproduce.book_reproduction`).

@@ -507,7 +507,7 @@ class Plausibility:
     speed_ok : bool or None
         Within the assumed drive's speed.
     istsmc_tracks_case4 : bool
-        ISTSMC tracks Case 4 (:attr:`Case4Run.tracks`).
+        ISTSMC tracks Case 4 (``Case4Run.tracks``).
     fails : tuple of str
         What fails, in words.
     plausible : bool
