@@ -3,7 +3,7 @@
 The layers, lowest first: the private base modules (``_version``,
 ``_validation``, ``_compile``, ``_manifest``), ``model``, ``paper``, ``control``,
 ``sim``, then ``analysis`` and ``export`` side by side (neither imports the
-other), ``reproduction``, the command line and the package's face. A module
+other), ``reproduction``, ``studies``, the command line and the package's face. A module
 imports only from lower layers or from its own subpackage. Every import counts,
 including those deferred into a function: a deferred import up the layers is
 still a dependency up the layers.
@@ -22,7 +22,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "flexexo"
 # (the command line sits above the face, whose names it uses)
 RANKS = {"_version": 0.0, "_validation": 0.1, "_compile": 0.2, "_manifest": 0.3, "model": 1,
          "paper": 2, "control": 3, "sim": 4, "analysis": 5, "export": 5, "reproduction": 6,
-         "": 7, "__main__": 8}
+         "studies": 6.5, "": 7, "__main__": 8}
 #: the largest module, in lines
 MAX_LINES = 700
 
