@@ -1,10 +1,12 @@
-"""Command line: ``python -m flexexo simulate …``, ``reproduce …`` and ``export-c …``.
+"""Command line: ``python -m flexexo simulate …``, ``reproduce …``, ``export-c …`` and ``sweep …``.
 
 Examples
 --------
 ``python -m flexexo simulate --controller istsmc --reference sine --T 20 --out out/``
 
 ``python -m flexexo export-c --controller istsmc --out istsmc_c/``
+
+``python -m flexexo sweep examples/sweep-spring-mismatch.toml --out sweep/``
 
 Exit status
 -----------
@@ -88,6 +90,17 @@ exit status:
        names the path); checked before anything is written
   141  stdout was closed early (e.g. piped into head); the rest of the output
        is dropped quietly
+"""
+
+_EPILOG_SWEEP = """\
+exit status:
+  0    success (or, with --max-chunks, the chunks asked for written)
+  2    bad input: a spec that is not valid TOML or that flexexo.studies refuses
+       (one line on stderr names the key path), or an --out that holds files
+       the sweep did not write, or a study of another spec or other code
+  3    I/O error: SPEC cannot be read or --out cannot be created or written
+       (one line on stderr names the path)
+  141  stdout was closed early (e.g. piped into head)
 """
 
 _EPILOG_MAIN = """\
@@ -189,6 +202,7 @@ def _build_parser():
                      help="also write the verdicts alone to PATH, whose folder must exist (the "
                           "reviewed snapshot is book/data/verdict_snapshot.json)")
     _add_export_parser(sub)
+    _add_sweep_parser(sub)
     return parser
 
 
@@ -242,6 +256,26 @@ def _add_export_parser(sub) -> None:
                      help="output folder, created if missing; one controller per folder, "
                           "new or written by export-c (its manifest.json lists the files, "
                           "which are replaced only if unchanged) (default ./CONTROLLER_c)")
+
+
+def _add_sweep_parser(sub) -> None:
+    """Register ``sweep``: a study's grid of runs from a TOML spec, resumably."""
+    swp = sub.add_parser("sweep", help="run a study's grid of runs from a TOML spec",
+                         formatter_class=_Formatter, epilog=_EPILOG_SWEEP,
+                         description="Run the grid of a study (see flexexo.studies.spec) in "
+                                     "chunks on the batch engine; write DIR/results.parquet, "
+                                     "DIR/study.json, DIR/spec.toml and the chunks. A rerun "
+                                     "into the same DIR skips the chunks already written.")
+    swp.add_argument("spec", metavar="SPEC", help="the study's TOML file")
+    swp.add_argument("--out", required=True, metavar="DIR",
+                     help="output folder: new, empty, or an earlier sweep of the same spec")
+    swp.add_argument("--workers", type=int, default=2, help="local processes (default 2)")
+    swp.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                     help="run on this Dask scheduler (default: the spec's [run] scheduler, "
+                          "else local processes)")
+    swp.add_argument("--max-chunks", type=int, default=None, metavar="N",
+                     help="stop after writing N chunks (a rerun finishes the study)")
+    swp.add_argument("--quiet", action="store_true", help="hide the progress bar")
 
 
 # --------------------------------------------------------------------------- checks
@@ -567,9 +601,37 @@ def _export(args) -> int:
     return EXIT_OK
 
 
+def _sweep(args) -> int:
+    import time
+
+    from flexexo import studies
+
+    names = {"out": "--out", "workers": "--workers", "scheduler": "--scheduler",
+             "max_chunks": "--max-chunks"}
+    try:
+        with _bad_input(args.spec):
+            spec = studies.load_spec(args.spec)
+    except OSError as exc:
+        raise _Exit(EXIT_IO, f"SPEC: cannot read {args.spec!r}: {exc.strerror or exc}") from exc
+    start = time.perf_counter()
+    try:
+        with _bad_input("--out", names):
+            table = studies.run_sweep(args.spec, args.out, workers=args.workers,
+                                      scheduler=args.scheduler, progress=not args.quiet,
+                                      max_chunks=args.max_chunks)
+    except OSError as exc:
+        raise _io_error(exc) from exc
+    took = time.perf_counter() - start
+    out = Path(args.out)
+    done = out / "results.parquet" if len(table) == spec.size else out / "chunks"
+    print(f"{len(table)} of {spec.size} runs in {out} ({took:.1f} s); wrote {done}")
+    return EXIT_OK
+
+
 def _run(argv) -> int:
     args = _build_parser().parse_args(argv)
-    command = {"simulate": _simulate, "reproduce": _reproduce, "export-c": _export}[args.command]
+    command = {"simulate": _simulate, "reproduce": _reproduce, "export-c": _export,
+               "sweep": _sweep}[args.command]
     try:
         return command(args)
     except _Exit as exc:

@@ -249,19 +249,41 @@ def _parquet(df) -> bytes:
     return buf.getvalue()
 
 
-def _run_chunk(plan: Plan, rows: list, workers: int, scheduler) -> list:
-    """Every row's summary, in order: the rows that differ only in their plant batched."""
+def _group(task) -> list:
+    """One group's runs, in this process (a task of the pool over groups)."""
+    plants, ctrl, reference, T, summary, kw = task
+    return simulate_batch(plants, ctrl, reference, T, workers=1, summary=summary, **kw)
+
+
+def _run_chunk(plan: Plan, rows: list, workers: int, scheduler, pool=None) -> list:
+    """Every row's summary, in order: the rows that differ only in their plant batched.
+
+    With a scheduler, each group goes to the cluster through ``simulate_batch``. Locally, a
+    chunk of fewer groups than workers gives each group all the workers; one of more groups
+    (axes of the controller, its model, the sensor, the friction or the seed) shares the
+    groups among the processes of ``pool``, largest first, each group on one. Either way every
+    run gives what it gives alone, bit for bit.
+    """
     groups = {}
     for pos, row in enumerate(rows):
         groups.setdefault(plan.group_key(row), []).append((pos, row))
-    out = [None] * len(rows)
+    tasks = []
     for members in groups.values():
         runs = [plan.run(row) for _, row in members]
-        _, ctrl, kw = runs[0]
-        summaries = simulate_batch([r[0] for r in runs], ctrl, plan.reference, plan.spec.T,
-                                   workers=workers, summary=plan.summary, scheduler=scheduler,
-                                   **kw)
-        for (pos, _), s in zip(members, summaries):
+        tasks.append(([r[0] for r in runs], runs[0][1], plan.reference, plan.spec.T,
+                      plan.summary, runs[0][2]))
+    if pool is not None and len(tasks) >= workers:
+        order = sorted(range(len(tasks)), key=lambda i: -len(tasks[i][0]))
+        parts = pool.map(_group, [tasks[i] for i in order], chunksize=1)
+        results = [None] * len(tasks)
+        for i, part in zip(order, parts):
+            results[i] = part
+    else:
+        results = [simulate_batch(t[0], t[1], t[2], t[3], workers=workers, summary=t[4],
+                                  scheduler=scheduler, **t[5]) for t in tasks]
+    out = [None] * len(rows)
+    for members, part in zip(groups.values(), results):
+        for (pos, _), s in zip(members, part):
             out[pos] = s
     return out
 
@@ -363,20 +385,28 @@ def run_sweep(spec, out, *, workers: int = 2, scheduler=None, progress: bool = T
 
 
 def _run_chunks(spec, folder, done, workers, scheduler, progress, max_chunks, fingerprint):
+    import contextlib
+    import multiprocessing
+
     from tqdm import tqdm
 
     plan = Plan(spec)
     todo = [c for c in range(spec.n_chunks) if c not in done]
     runs_done = sum(min(spec.chunk_size, spec.size - c * spec.chunk_size) for c in done)
     show = progress and sys.stderr is not None and sys.stderr.isatty()
-    with tqdm(total=spec.size, initial=runs_done, disable=not show, desc=spec.name,
-              unit="run", file=sys.stderr) as bar:
+    # One pool over groups for the whole sweep: each process builds the compiled loops once.
+    local = scheduler is None and workers > 1 and "fork" in multiprocessing.get_all_start_methods()
+    pool = multiprocessing.get_context("fork").Pool(workers) if local and todo else None
+    with contextlib.ExitStack() as stack, tqdm(total=spec.size, initial=runs_done, disable=not show,
+                                               desc=spec.name, unit="run", file=sys.stderr) as bar:
+        if pool is not None:
+            stack.enter_context(pool)
         for k, c in enumerate(todo):
             if max_chunks is not None and k >= max_chunks:
                 break
             start = c * spec.chunk_size
             rows = list(spec.rows(start, min(spec.size, start + spec.chunk_size)))
-            results = _run_chunk(plan, rows, workers, scheduler)
+            results = _run_chunk(plan, rows, workers, scheduler, pool)
             data = _parquet(_frame(spec, start, rows, results))
             done.add(c)
             folder.commit({_chunk_name(c): data,
