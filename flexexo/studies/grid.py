@@ -187,7 +187,7 @@ class Plan:
         Parameters
         ----------
         row : (str, tuple, int)
-            ``(controller, values, seed)`` from :meth:`StudySpec.rows`.
+            ``(controller, values, seed)`` from :meth:`flexexo.studies.spec.StudySpec.rows`.
 
         Returns
         -------

@@ -8,8 +8,8 @@ over a list of values. The grid is the Cartesian product of the controllers, the
 values and the seeds. :func:`load_spec` reads and checks such a file;
 :func:`flexexo.studies.sweep.run_sweep` runs it.
 
-The format
-----------
+**The format.**
+
 Four tables; every key not listed here is refused, naming its path::
 
     [study]
@@ -41,8 +41,8 @@ The case gives the reference and the horizon as the reproduction runs them
 the rung reads their reference as the sines; :func:`~flexexo.reproduction.scenarios.step_reference`
 for Case 1), and Case 2 its actuator fault (the ``"gain"`` reading only).
 
-Targets
--------
+**Targets.**
+
 ``plant.X``
     A field of :class:`flexexo.model.params.Params` (``m1``, ``K1``, …, SI units), replaced
     on the rung's simulated plant. The controllers' model does **not** follow unless the axis

@@ -8,8 +8,8 @@ see :mod:`flexexo.studies.grid`), on local worker processes or a Dask cluster, w
 Parquet file. A rerun into the same folder skips the chunks already written, and a rerun
 after an interruption gives exactly the table an uninterrupted run gives.
 
-The folder
-----------
+**The folder.**
+
 ``spec.toml``
     The spec (the file given, or the spec rendered as TOML).
 ``study.json``
@@ -23,7 +23,7 @@ The folder
 ``results.parquet``
     Every chunk, in grid order, once all are written.
 ``manifest.json``
-    Every file above with its SHA-256 (see :mod:`flexexo._manifest`): the sweep writes only
+    Every file above with its SHA-256 (``flexexo._manifest``): the sweep writes only
     into a new or empty folder or one it wrote, with none of its files changed since.
 
 Columns: ``run`` (the row's number in grid order), ``controller``, one per axis (named as
@@ -34,8 +34,8 @@ criterion's reason for a lost run, else empty), then the stored metrics over the
 ``chatter_tau1``, ``chatter_tau2`` [N·m/s] (NaN where the run stopped before the window held
 enough samples).
 
-Resumption and refusal
-----------------------
+**Resumption and refusal.**
+
 A chunk is done when its file is there (its SHA-256 as the manifest lists it). Before a file
 is written, the manifest lists it as pending, so that a run stopped at any point leaves only
 files the next run accepts as its own; leftover temporary files of the sweep are removed.
@@ -119,7 +119,7 @@ def render_spec(spec: StudySpec) -> str:
     Examples
     --------
     >>> from flexexo.studies.spec import spec_from_dict
-    >>> print(render_spec(spec_from_dict({"study": {"name": "x", "T": 1}})).splitlines()[2])
+    >>> print(render_spec(spec_from_dict({"study": {"name": "x", "T": 1}})).splitlines()[3])
     rung = "designed"
     """
     d = spec.describe()
