@@ -272,7 +272,9 @@ def test_the_sweep_on_a_dask_cluster_gives_the_local_table(tmp_path):
         data = _spec()
         data["run"] = {"scheduler": cluster.scheduler_address}
         by_address = run_sweep(spec_from_dict(data), tmp_path / "address", progress=False)
+        ran = set(cluster.scheduler.task_prefixes)  # the kinds of task the cluster was given
     finally:
         cluster.close()
+    assert "dask_block" in ran, ran  # the batch's blocks went to the cluster's workers
     pd.testing.assert_frame_equal(remote, local, check_exact=True)
     pd.testing.assert_frame_equal(by_address, local, check_exact=True)
