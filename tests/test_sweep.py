@@ -278,3 +278,16 @@ def test_the_sweep_on_a_dask_cluster_gives_the_local_table(tmp_path):
     assert "dask_block" in ran, ran  # the batch's blocks went to the cluster's workers
     pd.testing.assert_frame_equal(remote, local, check_exact=True)
     pd.testing.assert_frame_equal(by_address, local, check_exact=True)
+
+
+def test_an_unreachable_scheduler_is_refused_before_anything_is_written(tmp_path):
+    pytest.importorskip("distributed", reason="dask.distributed is not installed")
+    import socket
+
+    with socket.socket() as s:  # a port that was free a moment ago: nothing listens there
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with pytest.raises(ValueError, match="scheduler: cannot connect to a Dask scheduler"):
+        run_sweep(spec_from_dict(_spec()), tmp_path / "out", scheduler=f"tcp://127.0.0.1:{port}",
+                  progress=False)
+    assert not (tmp_path / "out").exists()

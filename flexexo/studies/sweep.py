@@ -50,6 +50,7 @@ import io
 import json
 import os
 import re
+import socket
 import sys
 import tempfile
 from pathlib import Path
@@ -300,6 +301,14 @@ def _client(scheduler):
     if not scheduler.strip():
         raise ValueError(f"scheduler: expected a Dask scheduler address such as "
                          f"'tcp://host:8786', got {scheduler!r}")
+    host, sep, port = scheduler.removeprefix("tcp://").rpartition(":")
+    if "://" not in scheduler.removeprefix("tcp://") and sep and port.isdigit():
+        try:  # a closed port is refused at once, not after the client's retries
+            socket.create_connection((host.strip("[]") or "127.0.0.1", int(port)),
+                                     timeout=SCHEDULER_TIMEOUT).close()
+        except OSError as exc:
+            raise ValueError(f"scheduler: cannot connect to a Dask scheduler at {scheduler!r}: "
+                             f"{exc.strerror or exc}") from None
     try:
         return Client(scheduler, timeout=SCHEDULER_TIMEOUT), True
     except (OSError, TimeoutError, ValueError) as exc:
@@ -365,15 +374,15 @@ def run_sweep(spec, out, *, workers: int = 2, scheduler=None, progress: bool = T
     out = Path(out)
     fingerprint = _fingerprint()
     listed, study = _open(out, spec, fingerprint)
-    (out / CHUNKS).mkdir(parents=True, exist_ok=True)
-    folder = _Folder(out, listed)
-    spec_bytes = (text if text is not None else render_spec(spec)).encode("utf-8")
-    done = {c for c in range(spec.n_chunks) if _chunk_name(c) in folder.listed
-            and (out / _chunk_name(c)).is_file()}
-    if study is None or folder.listed.get(SPEC) != hashlib.sha256(spec_bytes).hexdigest():
-        folder.commit({SPEC: spec_bytes, STUDY: _study_json(spec, fingerprint, len(done))})
     client, own = _client(scheduler if scheduler is not None else spec.scheduler)
-    try:
+    try:  # connected (or refused) before anything is written
+        (out / CHUNKS).mkdir(parents=True, exist_ok=True)
+        folder = _Folder(out, listed)
+        spec_bytes = (text if text is not None else render_spec(spec)).encode("utf-8")
+        done = {c for c in range(spec.n_chunks) if _chunk_name(c) in folder.listed
+                and (out / _chunk_name(c)).is_file()}
+        if study is None or folder.listed.get(SPEC) != hashlib.sha256(spec_bytes).hexdigest():
+            folder.commit({SPEC: spec_bytes, STUDY: _study_json(spec, fingerprint, len(done))})
         _run_chunks(spec, folder, done, workers, client, progress, max_chunks, fingerprint)
     finally:
         if own:
