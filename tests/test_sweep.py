@@ -291,3 +291,11 @@ def test_an_unreachable_scheduler_is_refused_before_anything_is_written(tmp_path
         run_sweep(spec_from_dict(_spec()), tmp_path / "out", scheduler=f"tcp://127.0.0.1:{port}",
                   progress=False)
     assert not (tmp_path / "out").exists()
+
+
+def test_the_example_spec_in_the_repository_is_valid():
+    from pathlib import Path
+
+    spec = load_spec(Path(__file__).resolve().parents[1] / "examples" / "sweep-payload.toml")
+    assert (spec.name, spec.rung, spec.case, spec.size) == ("payload", "designed", "case4", 88)
+    assert [a.name for a in spec.axes] == ["plant.m2", "controller.k1"]
