@@ -462,3 +462,31 @@ def test_sta_functions_refuse_bad_input():
         L.sta_half_turn(1.0, 2.0, 1.0, "random")
     with pytest.raises(ValueError, match="half_turns: expected an integer >= 1, got 0"):
         L.sta_worst_case_run(1.0, 2.0, 1.0, half_turns=0)
+
+
+@pytest.mark.parametrize("lam", [-0.45, -0.3, -0.1])
+@pytest.mark.parametrize("eq", ["eq17", "eq30"])
+def test_vdot_over_h_on_sphere_is_the_analytic_ratio_on_the_sphere(lam, eq):
+    """The curve against ∇V·f / H written out by hand, its points on the sphere, its top the maximum."""
+    coef = (1 + 2 * lam) / 2 if eq == "eq17" else (1 + lam) / 2
+    phi, ratio = L.vdot_over_h_on_sphere(lam, K1, K2, coef if eq == "eq30" else None, n=1441)
+    assert phi.shape == ratio.shape == (1441,) and phi[0] == 0 and phi[-1] == pytest.approx(2 * math.pi)
+    g1, g2 = L.sphere_points(lam, phi)
+    assert np.abs(g1) ** 2 + np.abs(g2) ** (2 / (1 + lam)) == pytest.approx(1.0, abs=1e-12)
+    r = 1 / (1 + lam)
+    sg2 = np.sign(g2) * np.abs(g2) ** r                               # ⌈γ2⌋^r
+    dV1 = g1 - sg2                                                   # ∂V/∂γ1
+    dV2 = -(g1 - sg2) * r * np.abs(g2) ** (r - 1) + 2 * coef * r * np.sign(g2) * np.abs(g2) ** (2 * r - 1)
+    f1 = K1 * (g2 - np.sign(g1) * np.abs(g1) ** (1 + lam))
+    f2 = -(K2 / K1) * np.sign(g1) * np.abs(g1) ** (1 + 2 * lam)
+    eta1 = g2 - np.sign(g1) * np.abs(g1) ** (1 + lam)
+    eta2 = np.abs(g2) ** ((1 + 2 * lam) / (1 + lam))
+    H = np.abs(eta1) ** ((2 + lam) / (1 + lam)) + eta2 ** ((2 + lam) / (1 + 2 * lam))
+    expected = (dV1 * f1 + dV2 * f2) / H
+    assert ratio == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    off_axis = np.abs(np.sin(phi)) > 1e-2     # Vdot's central differences are not exact at γ2 = 0
+    numeric = L.Vdot(np.array([g1, g2]), lam, K1, K2, coef) / L.H(np.array([g1, g2]), lam)
+    assert ratio[off_axis] == pytest.approx(numeric[off_axis], rel=1e-4, abs=1e-6)
+    assert ratio.max() == pytest.approx(L.max_vdot_over_h(lam, K1, K2, coef), abs=1e-2)
+    # the sign the chapter's figure shows: only Eq. (17)'s V at λ = −0.45 rises above zero
+    assert (ratio.max() > 0) == (eq == "eq17" and lam == -0.45)

@@ -22,7 +22,8 @@ super-twisting algorithm at λ = −1/2). This face hands their names on.
 from flexexo.analysis.lyapunov.homogeneity import (spow, vector_field, V, P1, P2, H, dV_dgamma2,
                                                    Vdot, fit_degree, fit_field_degree, weights)
 from flexexo.analysis.lyapunov.lemmas import (sample_lemma1, sample_lemma2, sample_lemma3,
-                                              max_ratio, lemma4_constants, max_vdot_over_h)
+                                              max_ratio, lemma4_constants, max_vdot_over_h,
+                                              sphere_points, vdot_over_h_on_sphere)
 from flexexo.analysis.lyapunov.theorem import (theorem1_bound, convergence_time_bound,
                                                convergence_time, ultimate_bounds, balance_scaling,
                                                quasi_static_rate)
@@ -37,7 +38,8 @@ from flexexo.analysis.lyapunov.literature import (moreno_osorio_condition, sta_l
 
 __all__ = ["spow", "vector_field", "V", "P1", "P2", "H", "dV_dgamma2", "Vdot", "fit_degree",
            "fit_field_degree", "weights", "sample_lemma1", "sample_lemma2", "sample_lemma3",
-           "max_ratio", "lemma4_constants", "max_vdot_over_h", "theorem1_bound",
+           "max_ratio", "lemma4_constants", "max_vdot_over_h", "sphere_points",
+           "vdot_over_h_on_sphere", "theorem1_bound",
            "convergence_time_bound", "convergence_time", "ultimate_bounds", "balance_scaling",
            "quasi_static_rate", "ProofStep", "StepCheck", "PROOF_STEPS", "proof_points",
            "proof_step_sides", "proof_step_margin", "check_proof_step", "eps1_min", "eps23_min",

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
-from flexexo.analysis.lyapunov.homogeneity import H, V, Vdot, _lam_open, dV_dgamma2, spow
+from flexexo.analysis.lyapunov.homogeneity import (H, V, Vdot, _lam_open, dV_dgamma2, spow,
+                                                   vector_field)
 
 __all__ = ["sample_lemma1", "sample_lemma2", "sample_lemma3", "max_ratio", "lemma4_constants",
-           "max_vdot_over_h"]
+           "max_vdot_over_h", "sphere_points", "vdot_over_h_on_sphere"]
 
 
 def sample_lemma1(rng, n=20000, h=None):
@@ -115,6 +116,83 @@ def _sphere(lam, phi):
     """Points of the homogeneous unit sphere ``|γ1|^2 + |γ2|^(2/(1+λ)) = 1``."""
     c, s = np.cos(phi), np.sin(phi)
     return np.array([c, spow(s, 1 + lam)])
+
+
+def sphere_points(lam, phi):
+    """Points of the homogeneous unit sphere ``|γ1|² + |γ2|^(2/(1+λ)) = 1``, by angle.
+
+    The angle is that of the unit circle in the weighted coordinates
+    ``(γ1, ⌈γ2⌋^(1/(1+λ)))``: ``γ1 = cos φ``, ``γ2 = ⌈sin φ⌋^(1+λ)``. Every
+    point other than the origin is the dilation of exactly one of them.
+
+    Parameters
+    ----------
+    lam : float
+        λ, in [−1/2, 0) for the paper's analysis (not checked here).
+    phi : array_like
+        Angles [rad], any shape.
+
+    Returns
+    -------
+    numpy.ndarray, shape ``(2,) + phi.shape``
+        ``(γ1, γ2)`` at each angle (dimensionless, like ``s`` and ``z/k1``
+        on the unit sphere).
+
+    Examples
+    --------
+    >>> sphere_points(-0.3, [0.0, np.pi / 2]).round(12).tolist()
+    [[1.0, 0.0], [0.0, 1.0]]
+    """
+    return _sphere(lam, np.asarray(phi, dtype=float))
+
+
+def vdot_over_h_on_sphere(lam, k1, k2, coef=None, n=721):
+    """``V̇/H`` along the homogeneous unit sphere, by angle (the curve whose maximum decides Eq. (24)).
+
+    ``V̇/H`` has degree 0, so its values on the sphere are all its values:
+    ``V`` decreases everywhere if and only if the curve stays below 0, and
+    Eq. (24), ``V̇ ≤ −H``, holds if and only if it stays at or below −1.
+    Its maximum is :func:`max_vdot_over_h` (which refines it locally).
+
+    Parameters
+    ----------
+    lam : float
+        λ in (−1/2, 0).
+    k1, k2 : float
+        Reaching-law gains, positive.
+    coef : float, optional
+        Coefficient c of ``P2``; Eq. (17)'s ``(1+2λ)/2`` by default, Eq. (30)'s
+        is ``(1+λ)/2``.
+    n : int
+        Number of angles, evenly spaced over [0, 2π] (both ends included).
+
+    Returns
+    -------
+    phi : numpy.ndarray, shape (n,)
+        Angles [rad] of :func:`sphere_points`.
+    ratio : numpy.ndarray, shape (n,)
+        ``V̇/H`` at those points (dimensionless; ``V̇ = ∇V·f`` along Eq. (13)
+        without perturbation, with the gradient in closed form, so exact also
+        on the axis ``γ2 = 0``, where the central differences of
+        :func:`~flexexo.analysis.lyapunov.homogeneity.Vdot` are not).
+
+    Raises
+    ------
+    ValueError
+        If ``lam`` is outside (−1/2, 0).
+
+    Examples
+    --------
+    >>> phi, r = vdot_over_h_on_sphere(-0.3, 40.0, 200.0, coef=0.35, n=181)
+    >>> phi.shape, bool(r.max() <= -1)
+    ((181,), True)
+    """
+    lam = _lam_open(lam)
+    phi = np.linspace(0.0, 2 * np.pi, int(n))
+    g = _sphere(lam, phi)
+    f = vector_field(g, lam, k1, k2)
+    vdot = (g[0] - spow(g[1], 1 / (1 + lam))) * f[0] + dV_dgamma2(g, lam, coef) * f[1]
+    return phi, vdot / H(g, lam)
 
 
 def max_ratio(num, den, lam, n=20001):
