@@ -25,6 +25,7 @@ from pathlib import Path
 
 from flexexo import export
 from flexexo.reproduction import reproduce, scenarios
+from flexexo.reproduction.cases import run_case
 
 TARGET_STEP_S = 1e-3   # the sample period of a 1 kHz loop
 REPEATS = 50
@@ -39,7 +40,7 @@ def measure(quick: bool) -> dict:
     if cc is None:
         raise RuntimeError("no C compiler found ($CC, cc, gcc or clang)")
     a = scenarios.AS_DESIGNED
-    run = reproduce.run_case("case4", a)["ISTSMC"]  # the whole 20 s (Table 2's PID diverges)
+    run = run_case("case4", a)["ISTSMC"]  # the whole 20 s (Table 2's PID diverges)
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name, ctrl in a.controllers().items():

@@ -490,6 +490,7 @@ def _simulate(args) -> int:
 
 def _reproduce(args) -> int:
     from flexexo.reproduction import reproduce, scenarios
+    from flexexo.reproduction.matrix import write_snapshot
 
     with _bad_input("--scenarios"):
         cols = (scenarios.SCENARIOS if args.scenarios is None else
@@ -514,7 +515,7 @@ def _reproduce(args) -> int:
         matrix = reproduce.run_all(out, scenarios=cols, workers=args.workers,
                                    progress=not args.no_progress)
         if snapshot is not None:
-            written = reproduce.write_snapshot(matrix, snapshot)
+            written = write_snapshot(matrix, snapshot)
     except BrokenPipeError:
         raise
     except OSError as exc:

@@ -19,6 +19,8 @@ from pathlib import Path
 from flexexo.reproduction import cases, claims, reproduce
 from flexexo.reproduction.numbers_file import load_numbers
 from flexexo.reproduction.scenarios import SCENARIOS
+from flexexo.reproduction.matrix import judge_all
+from flexexo.reproduction.rules import PARTLY_BAND, judge_number, seed_range
 
 OUT = Path(__file__).resolve().parent.parent / "book" / "data" / "verdict_revisions.json"
 
@@ -37,21 +39,21 @@ def _rerun(attr: str, old, workers):
 
 def _rejudge_number_band(numbers):
     """The verdict table with the number rule's first band back at [0.5, 1.5] (REL_TOL = 0.5)."""
-    keep = claims.judge_number
+    keep = judge_number
 
     def old(values, paper):
         import numpy as np
         v = np.atleast_1d(np.asarray(values, dtype=float)) / paper
         v = np.where(np.isnan(v), np.inf, v)
         v = np.where(v < 0, 0.0, v)
-        lo, hi = claims.seed_range(v)
-        return claims._banded(lo, hi, (0.5, 1.5), (1 / claims.PARTLY_BAND, claims.PARTLY_BAND))
+        lo, hi = seed_range(v)
+        return claims._banded(lo, hi, (0.5, 1.5), (1 / PARTLY_BAND, PARTLY_BAND))
 
-    claims.judge_number = old
+    judge_number = old
     try:
-        return reproduce.judge_all(SCENARIOS, numbers).verdict_table()
+        return judge_all(SCENARIOS, numbers).verdict_table()
     finally:
-        claims.judge_number = keep
+        judge_number = keep
 
 
 #: The moved choices that can be put back alone: (id of the change, what, how).

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from flexexo.reproduction import claims
-from flexexo.reproduction.claims import judge_at_most, judge_number, judge_order, judge_zero
+from flexexo.reproduction import numbers as N
+from flexexo.reproduction.rules import judge_at_most, judge_number, judge_order, judge_zero
+from flexexo.reproduction.rules import MIN_EFFECT, ZERO_PARTLY, ZERO_REPRODUCED
 
 
 def _up(x):
@@ -52,20 +54,20 @@ def test_at_most_rule_on_each_band_edge(value, verdict):
 
 
 @pytest.mark.parametrize("value, verdict", [
-    (claims.ZERO_REPRODUCED, "reproduced"),
-    (_up(claims.ZERO_REPRODUCED), "partly"),
-    (claims.ZERO_PARTLY, "partly"),
-    (_up(claims.ZERO_PARTLY), "not reproduced"),
+    (ZERO_REPRODUCED, "reproduced"),
+    (_up(ZERO_REPRODUCED), "partly"),
+    (ZERO_PARTLY, "partly"),
+    (_up(ZERO_PARTLY), "not reproduced"),
 ])
 def test_zero_rule_on_each_band_edge(value, verdict):
-    assert (claims.ZERO_REPRODUCED, claims.ZERO_PARTLY) == (1.0, 5.0)
+    assert (ZERO_REPRODUCED, ZERO_PARTLY) == (1.0, 5.0)
     assert judge_zero(value) == verdict
     assert judge_zero([value] * 5) == verdict
 
 
 def test_bound_rules_straddling_an_edge_are_inconclusive():
-    assert judge_zero([claims.ZERO_REPRODUCED, _up(claims.ZERO_REPRODUCED)]) == "inconclusive"
-    assert judge_zero([claims.ZERO_PARTLY, _up(claims.ZERO_PARTLY)]) == "inconclusive"
+    assert judge_zero([ZERO_REPRODUCED, _up(ZERO_REPRODUCED)]) == "inconclusive"
+    assert judge_zero([ZERO_PARTLY, _up(ZERO_PARTLY)]) == "inconclusive"
     assert judge_at_most([3.0, _up(3.0)], 2.0) == "inconclusive"
     assert judge_at_most([6.0, _up(6.0)], 2.0) == "inconclusive"
 
@@ -82,7 +84,7 @@ def test_order_rule_needs_more_than_the_floor():
 
 def test_order_rule_needs_more_than_the_minimum_effect():
     """9.75 < 10.25: the difference 0.5 is exactly MIN_EFFECT (5 %) of the mean size 10."""
-    assert claims.MIN_EFFECT == 0.05 and 0.05 * 10.0 == 0.5
+    assert MIN_EFFECT == 0.05 and 0.05 * 10.0 == 0.5
     assert judge_order([[(9.75, 10.25)]]) == "inconclusive"
     assert judge_order([[(9.75, _up(10.25))]]) == "reproduced"
 
@@ -100,9 +102,18 @@ def test_order_rule_needs_every_seed_above_zero():
 
 
 def _track_numbers(values):
-    """Per seed, the Case 1 numbers that C1-STSMC-track reads (STSMC's time to track)."""
-    return [{"case1": {"STSMC": {"ok": True, "status": "ok", "t_end": 20.0, "time_to_track_s": v,
-                                 "overshoot_pct": 0.0, "reached_band": True}}} for v in values]
+    """Per seed, typed numbers whose STSMC time to track in Case 1 is ``values[i]`` (what
+    C1-STSMC-track reads); every other entry a finished run with fillers."""
+    ok = {"ok": True, "status": "ok", "t_end": 20.0}
+    c1 = lambda v: N.Case1Run(**ok, overshoot_pct=0.0, time_to_track_s=v, reached_band=True)  # noqa: E731
+    c2 = N.Case2Run(**ok, stable_before_fault=True, diverged_after_fault=False, band_deg=1.0,
+                    recovery_s=1.0)
+    c4 = N.Case4Run(**ok, rmse_deg=(1.0, 1.0), tracks=True, time_to_track_s=1.0,
+                    steady_error_deg=(1.0, 1.0))
+    c3 = N.Case3Numbers(N.RunStatus(**ok), (-0.45, -0.3, -0.1), (1.0, 1.0, 1.0), (1.0, 1.0, 1.0))
+    sw = N.SamplingNumbers(*(N.SamplingRun(**ok, rmse_deg={"1": 1.0}, growth=1.0) for _ in "ab"))
+    return [N.SeedNumbers(N.Case1Numbers(c1(1.0), c1(v), c1(1.0)), N.Case2Numbers(c2, c2, c2), c3,
+                          N.Case4Numbers(c4, c4, c4), sw) for v in values]
 
 
 def test_a_verdict_reports_the_sample_standard_deviation_of_the_seeds():

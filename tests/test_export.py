@@ -19,6 +19,7 @@ import flexexo as fx
 from flexexo import _manifest, export
 from flexexo.export import interface as export_interface
 from flexexo.reproduction import reproduce, scenarios
+from flexexo.reproduction.cases import FAULT_GAIN, FAULT_TIME, T_FAULT, run_case
 
 ROOT = Path(__file__).resolve().parent.parent
 cli = importlib.import_module("flexexo.__main__")
@@ -47,7 +48,7 @@ def assumptions():
 @pytest.fixture(scope="module")
 def runs(assumptions):
     """``{case: {controller: SimulationResult}}`` of the rung, recorded once."""
-    return {case: reproduce.run_case(case, assumptions) for case in CASES}
+    return {case: run_case(case, assumptions) for case in CASES}
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +95,7 @@ def test_replay_equals_the_python_controller(cc, assumptions, runs, exports, cas
     run = runs[case][name]
     assert len(run.t) > 20  # a real stretch of closed loop, even where it diverges
     if case == "case2" and name != "PID":  # the fault acts within the replayed samples
-        assert run.t[-1] > reproduce.FAULT_TIME  # (Table 2's PID diverges before it: below)
+        assert run.t[-1] > FAULT_TIME  # (Table 2's PID diverges before it: below)
     assert np.any(run.y != run.x)  # measurements, not the state: the sensors matter here
     csv = run.to_csv(tmp_path / f"{case}.csv")
     tau_c = export.replay_c(exports[name], csv, cc=cc)
@@ -113,10 +114,10 @@ def test_a_pid_with_every_option_replays_through_the_fault(cc, assumptions, tmp_
     p = assumptions.model()
     ctrl = fx.PID(2.0, 1.0, 0.1, Ts=assumptions.Ts, feedback="motor", model=p, gravity=p,
                   Tf=0.02, tau_max=5.0)
-    fault = fx.ActuatorFault(reproduce.FAULT_TIME, (1.0, reproduce.FAULT_GAIN))
+    fault = fx.ActuatorFault(FAULT_TIME, (1.0, FAULT_GAIN))
     # This PID does not hold the arm (its error passes 1 rad within a second): the loss
     # criterion is off, since what is tested is the replay through the fault, not the arm.
-    run = fx.simulate(assumptions.plant(), ctrl, scenarios.sine_reference(), reproduce.T_FAULT,
+    run = fx.simulate(assumptions.plant(), ctrl, scenarios.sine_reference(), T_FAULT,
                       disturbances=[fault], **assumptions.sim_kwargs(0), loss=None)
     assert run.ok and np.any(np.abs(run.tau) >= 5.0)  # the clamp and anti-windup act
     exp = export.export_c(ctrl, tmp_path / "pidm", name="pidm", params="struct")

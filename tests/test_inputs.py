@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import flexexo as fx
+from flexexo.reproduction.figures import paper_marks
 
 HORIZONTAL = fx.Params.paper(plane="horizontal")
 REST = fx.Reference(fx.Constant(0.0), fx.Constant(0.0))
@@ -237,17 +238,17 @@ def test_case_figures_mark_the_papers_values_from_the_claims():
     from flexexo.reproduction import report
     from flexexo.reproduction.claims import CLAIMS
     from flexexo.paper import CASE4_REVERSALS_PRINTED
-    from flexexo.reproduction.reproduce import FAULT_TIME
+    from flexexo.reproduction.cases import FAULT_TIME
 
     paper = {c.id: c.paper for c in CLAIMS}
     times = lambda marks: sorted(v for _, axis, v, _ in marks if axis == "t")  # noqa: E731
-    assert times(report.paper_marks("case1")) == sorted([paper["C1-ISTSMC-track"], paper["C1-STSMC-track"]])
-    peak = [v for _, axis, v, _ in report.paper_marks("case1", 1, 20.0) if axis == "y"]
+    assert times(paper_marks("case1")) == sorted([paper["C1-ISTSMC-track"], paper["C1-STSMC-track"]])
+    peak = [v for _, axis, v, _ in paper_marks("case1", 1, 20.0) if axis == "y"]
     assert peak == [pytest.approx(20.0 * (1 + paper["C1-PID-overshoot"] / 100))]
-    assert times(report.paper_marks("case2")) == [FAULT_TIME, FAULT_TIME + paper["C2-ISTSMC"],
+    assert times(paper_marks("case2")) == [FAULT_TIME, FAULT_TIME + paper["C2-ISTSMC"],
                                                   FAULT_TIME + paper["C2-STSMC"]]
-    assert times(report.paper_marks("case4")) == sorted([paper["C4-ISTSMC-track"], *CASE4_REVERSALS_PRINTED])
-    assert report.paper_marks("case3") == []
+    assert times(paper_marks("case4")) == sorted([paper["C4-ISTSMC-track"], *CASE4_REVERSALS_PRINTED])
+    assert paper_marks("case3") == []
 
 
 def test_a_run_that_stopped_is_marked_where_it_stopped():

@@ -12,9 +12,14 @@ import flexexo as fx
 from flexexo.reproduction import cases, claims, reproduce, report
 from flexexo.reproduction import numbers as N
 from flexexo.reproduction.numbers import from_json
-from flexexo.reproduction.claims import CLAIMS, judge, judge_number, judge_order
+from flexexo.reproduction.claims import CLAIMS, judge
+from flexexo.reproduction.rules import judge_number, judge_order
 from flexexo.reproduction import scenarios as scenarios_module
 from flexexo.reproduction.scenarios import LADDER, SCENARIOS, scenario
+from flexexo.reproduction.cases import CASES, PEAK_BAND, REVERSAL_WINDOW, peak_near_reversal, run_case
+from flexexo.reproduction.figures import load_runs
+from flexexo.reproduction.matrix import Matrix, SCHEMA
+from flexexo.reproduction.rules import ANGLE_FLOOR, FLOORS, NUMBER_BAND, PARTLY_BAND, RULES, ZERO_PARTLY, ZERO_REPRODUCED, judge_at_most, judge_event, judge_zero
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = Path(__file__).parent / "data" / "case_metrics.json"
@@ -40,7 +45,7 @@ def test_case1_runs_start_at_rest_at_the_foot_of_the_step(reproduction):
     out = reproduction[0]
     for key in ("designed", "sensing", "parametric", "first-baseline"):
         a = scenario(key).assumptions
-        for name, r in report.load_runs(out, key, "case1").items():
+        for name, r in load_runs(out, key, "case1").items():
             assert abs(r.q[0, 1]) <= a.start_tolerance and r.dq[0, 1] == 0.0, (key, name)
             assert r.q_ref[0, 1] == pytest.approx(math.radians(a.step_deg)), (key, name)
             assert abs(r.error[0, 1]) == pytest.approx(math.radians(a.step_deg) - r.q[0, 1]), (key, name)
@@ -92,7 +97,7 @@ def test_numbers_recomputed_from_saved_runs(reproduction):
         a = s.assumptions
         saved = numbers[s.key][0]
         target = math.radians(a.step_deg)
-        for name, r in report.load_runs(out, s.key, "case1").items():
+        for name, r in load_runs(out, s.key, "case1").items():
             got = saved.case1.run(name)
             if not r.ok:
                 assert math.isnan(got.overshoot_pct) and got.time_to_track_s == math.inf
@@ -104,7 +109,7 @@ def test_numbers_recomputed_from_saved_runs(reproduction):
             assert got.time_to_track_s == pytest.approx(
                 _settle(r.t, np.abs(e2), a.track_band * target) - r.t[0], rel=RECOMPUTE_RTOL)
             checked += 1
-        runs3 = list(report.load_runs(out, s.key, "case3").values())
+        runs3 = list(load_runs(out, s.key, "case3").values())
         for k, r in enumerate(runs3):
             if not r.ok:
                 continue
@@ -115,7 +120,7 @@ def test_numbers_recomputed_from_saved_runs(reproduction):
             assert saved.case3.chattering_Nm_per_s[k] == pytest.approx(
                 np.sum(np.abs(np.diff(tau2))) / (tw[-1] - tw[0]), rel=RECOMPUTE_RTOL)
             checked += 1
-        for name, r in report.load_runs(out, s.key, "case4").items():
+        for name, r in load_runs(out, s.key, "case4").items():
             if not r.ok:
                 continue
             late = r.t >= cases.RMSE_WINDOW[0]
@@ -135,7 +140,7 @@ def test_published_case4_runs_match_the_recorded_reference(reproduction):
     out, _, numbers = reproduction
     ref = json.loads(DATA.read_text())
     for key, rec in ref.items():
-        runs = report.load_runs(out, key, "case4")
+        runs = load_runs(out, key, "case4")
         assert set(runs) == set(rec), key
         for name, r in runs.items():
             assert r.status == rec[name]["status"], (key, name)
@@ -147,14 +152,14 @@ def test_published_case4_runs_match_the_recorded_reference(reproduction):
                                            err_msg=f"{key}, {name}")
             else:
                 assert abs(r.t[-1] - rec[name]["t_end"]) <= 0.05, (key, name)
-    assert json.loads((out / "matrix.json").read_text())["schema"] == reproduce.SCHEMA
+    assert json.loads((out / "matrix.json").read_text())["schema"] == SCHEMA
 
 
 def test_verdicts_match_the_reviewed_snapshot(reproduction):
     """A verdict may change only together with book/data/verdict_snapshot.json."""
     matrix = reproduction[1]
     snap = json.loads(SNAPSHOT.read_text())
-    assert snap["schema"] == reproduce.SCHEMA
+    assert snap["schema"] == SCHEMA
     now = matrix.verdict_table()
     diff = [(cid, key, old, now.get(cid, {}).get(key)) for cid, row in snap["verdicts"].items()
             for key, old in row.items() if now.get(cid, {}).get(key) != old]
@@ -179,11 +184,11 @@ def test_every_decided_band_verdict_holds_for_the_whole_seed_range(reproduction)
             lo, hi = np.percentile(vals, [5, 95])
             assert (v.low, v.high) == (pytest.approx(lo), pytest.approx(hi)), (c.id, s.key)
             if c.rule == "number":
-                inner, outer = (1 / claims.NUMBER_BAND, claims.NUMBER_BAND), (1 / claims.PARTLY_BAND, claims.PARTLY_BAND)
+                inner, outer = (1 / NUMBER_BAND, NUMBER_BAND), (1 / PARTLY_BAND, PARTLY_BAND)
                 lo, hi = lo / c.paper, hi / c.paper
             else:
-                top = (claims.ZERO_REPRODUCED, claims.ZERO_PARTLY) if c.rule == "zero" else \
-                    (claims.NUMBER_BAND * c.paper, claims.PARTLY_BAND * c.paper)
+                top = (ZERO_REPRODUCED, ZERO_PARTLY) if c.rule == "zero" else \
+                    (NUMBER_BAND * c.paper, PARTLY_BAND * c.paper)
                 inner, outer = (-np.inf, top[0]), (top[0], top[1])
             band = inner if v.verdict == "reproduced" else outer
             assert band[0] <= lo and hi <= band[1], (c.id, s.key, lo, hi, v.verdict)
@@ -197,7 +202,7 @@ def test_every_decided_ordering_clears_zero_and_its_floor(reproduction):
     for c in CLAIMS:
         if c.rule != "order" or c.rests_on:
             continue
-        floor = claims.FLOORS[c.unit][0]
+        floor = FLOORS[c.unit][0]
         for s in SCENARIOS:
             v = matrix.verdicts[c.id][s.key]
             if v.verdict not in ("reproduced", "not reproduced") or v.agree is None:
@@ -266,7 +271,7 @@ def test_numbers_moved_counts_what_differs():
 def test_case4_metrics_match_recorded():
     ref = json.loads(DATA.read_text())
     for key, rec in ref.items():
-        runs = reproduce.run_case("case4", scenario(key).assumptions, seed=0)
+        runs = run_case("case4", scenario(key).assumptions, seed=0)
         for name, r in runs.items():
             assert r.status == rec[name]["status"], (key, name)
             if r.ok:
@@ -279,7 +284,7 @@ def test_case4_metrics_match_recorded():
 
 def test_as_designed_tracks_case4_closely():
     """The paper's own model as plant and controller model: both sliding-mode laws cancel it."""
-    runs = reproduce.run_case("case4", scenario("designed").assumptions)
+    runs = run_case("case4", scenario("designed").assumptions)
     for name in ("STSMC", "ISTSMC"):
         r = runs[name]
         assert r.ok
@@ -294,32 +299,32 @@ def test_number_rule_bands():
     assert judge_number(-10.0, 40.0) == "not reproduced"  # the other sign
     assert judge_number(math.inf, 0.7) == "not reproduced"
     assert judge_number(math.nan, 0.7) == "not reproduced"
-    assert claims.judge_at_most(0.01, 0.1) == "reproduced"
-    assert claims.judge_at_most(0.25, 0.1) == "partly"
-    assert claims.judge_zero(0.5) == "reproduced" and claims.judge_zero(28.0) == "not reproduced"
+    assert judge_at_most(0.01, 0.1) == "reproduced"
+    assert judge_at_most(0.25, 0.1) == "partly"
+    assert judge_zero(0.5) == "reproduced" and judge_zero(28.0) == "not reproduced"
 
 
 def test_a_mean_inside_the_band_with_the_seeds_straddling_it_is_inconclusive():
     """The seeds of C1-ISTSMC-overshoot on + sensing before this rule: a mean of 0.75 % inside
     the 1 % band, two seeds above it."""
     seeds = [0.0, 0.0, 2.47, 1.29, 0.0]
-    assert np.mean(seeds) < claims.ZERO_REPRODUCED
-    assert claims.judge_zero(seeds) == "inconclusive"
+    assert np.mean(seeds) < ZERO_REPRODUCED
+    assert judge_zero(seeds) == "inconclusive"
     # C4-reversal on + sensing: 27, 66, 34, 62 and 13 % against the paper's 40 %
     rev = [27.0, 66.0, 34.0, 62.0, 13.0]
-    assert 1 / claims.NUMBER_BAND <= np.mean(rev) / 40.0 <= claims.NUMBER_BAND
+    assert 1 / NUMBER_BAND <= np.mean(rev) / 40.0 <= NUMBER_BAND
     assert judge_number(rev, 40.0) == "partly"       # all within ×3, not all within ×1.5
     assert judge_number([5.0, 40.0, 45.0], 40.0) == "inconclusive"  # straddles the ×3 edge
     assert judge_number([40.0] * 20 + [500.0], 40.0) == "reproduced"  # one seed of 21 beyond 95 %
-    assert claims.judge_at_most([0.05, 0.12, 0.2], 0.1) == "inconclusive"
-    assert claims.judge_at_most([0.2, 0.25], 0.1) == "partly"
+    assert judge_at_most([0.05, 0.12, 0.2], 0.1) == "inconclusive"
+    assert judge_at_most([0.2, 0.25], 0.1) == "partly"
 
 
 def test_a_difference_below_one_encoder_count_is_inconclusive_even_with_one_seed():
     """C3-error as designed was decided by 3×10⁻⁴°, 1/300 of a count."""
-    assert judge_order([[(0.00142, 0.00176)]], floor=claims.ANGLE_FLOOR) == "inconclusive"
+    assert judge_order([[(0.00142, 0.00176)]], floor=ANGLE_FLOOR) == "inconclusive"
     assert judge_order([[(0.00142, 0.00176)]], floor=0.0) == "reproduced"
-    assert claims.FLOORS["°"][0] == pytest.approx(360 / 4096)
+    assert FLOORS["°"][0] == pytest.approx(360 / 4096)
 
 
 def test_equal_values_are_inconclusive():
@@ -345,21 +350,21 @@ def test_a_plateau_cannot_place_the_largest_error():
     rev = np.array([np.pi, 3 * np.pi, 5 * np.pi])
     bump = lambda c, w: np.exp(-((t - c) / w) ** 2)  # noqa: E731
     sharp = 0.1 * bump(3 * np.pi + 0.2, 0.05)
-    assert reproduce.peak_near_reversal(t, sharp, rev) is True
-    assert reproduce.peak_near_reversal(t, 0.1 * bump(12.0, 0.05), rev) is False
+    assert peak_near_reversal(t, sharp, rev) is True
+    assert peak_near_reversal(t, 0.1 * bump(12.0, 0.05), rev) is False
     # a broad plateau around 5π + 0.5 s: its top spans both sides of the window's edge
-    flat = 0.1 * bump(5 * np.pi + reproduce.REVERSAL_WINDOW, 0.5)
-    assert reproduce.peak_near_reversal(t, flat, rev) is None
+    flat = 0.1 * bump(5 * np.pi + REVERSAL_WINDOW, 0.5)
+    assert peak_near_reversal(t, flat, rev) is None
     # a last-bit change that moves the single largest sample cannot change the answer
-    nudged = flat * (1 + 1e-15 * np.sign(t - 5 * np.pi - reproduce.REVERSAL_WINDOW))
-    assert reproduce.peak_near_reversal(t, nudged, rev) is None
-    assert reproduce.peak_near_reversal(t, sharp, []) is False
-    assert claims.judge_event([True, math.nan]) == "inconclusive"
-    assert claims.judge_event([True, None]) == "inconclusive"
-    assert claims.judge_event([True, True]) == "reproduced"
-    assert claims.judge_event([False, False]) == "not reproduced"
+    nudged = flat * (1 + 1e-15 * np.sign(t - 5 * np.pi - REVERSAL_WINDOW))
+    assert peak_near_reversal(t, nudged, rev) is None
+    assert peak_near_reversal(t, sharp, []) is False
+    assert judge_event([True, math.nan]) == "inconclusive"
+    assert judge_event([True, None]) == "inconclusive"
+    assert judge_event([True, True]) == "reproduced"
+    assert judge_event([False, False]) == "not reproduced"
     how = next(c for c in CLAIMS if c.id == "C4-max-at-reversal").how
-    assert f"{reproduce.PEAK_BAND:.1%}".replace("%", " %") in how
+    assert f"{PEAK_BAND:.1%}".replace("%", " %") in how
 
 
 def _st(ok=True, t=20.0, status=None):
@@ -428,7 +433,7 @@ def test_case4_torque_is_measured_net_of_gravity(reproduction):
     """peak_torque_net_Nm recomputed sample by sample with the public gravity_vector."""
     out, _, numbers = reproduction
     a = scenario("designed").assumptions
-    for name, r in report.load_runs(out, "designed", "case4").items():
+    for name, r in load_runs(out, "designed", "case4").items():
         if not r.ok:
             continue
         G = np.array([fx.gravity_vector(q, a.model()) for q in r.q])
@@ -438,13 +443,13 @@ def test_case4_torque_is_measured_net_of_gravity(reproduction):
 
 
 def test_holds_up_to():
-    from flexexo.reproduction.claims import Verdict
+    from flexexo.reproduction.rules import Verdict
     rungs = list(LADDER)
     seq = ["reproduced", "reproduced", "not reproduced", "reproduced", "reproduced"]
     verdicts = {c.id: {s.key: Verdict(c.id, s.key, "not testable", "", "") for s in rungs} for c in CLAIMS}
     for s, v in zip(rungs, seq):
         verdicts["C4-torque"][s.key] = Verdict("C4-torque", s.key, v, "", "")
-    m = reproduce.Matrix(rungs, verdicts)
+    m = Matrix(rungs, verdicts)
     assert m.holds_up_to("C4-torque") == (rungs[1].label, True)
     assert m.holds_up_to("C4-flat-top") == ("none", False)
 
@@ -453,7 +458,7 @@ def test_claims_table_is_complete():
     ids = [c.id for c in CLAIMS]
     assert len(ids) == len(set(ids))
     for c in CLAIMS:
-        assert c.rule in claims.RULES
+        assert c.rule in RULES
         assert c.measure is None or c.measure in claims.MEASURES, c.id
         assert c.rests_on is None or c.rests_on in ids, c.id
         assert c.where and c.quote, c.id
@@ -492,7 +497,7 @@ def test_rate_estimator_choice_holds(reproduction):
     Levant candidates' L bound the derivatives they assume bounded (with a factor 2)."""
     from flexexo.control import differentiators
     from flexexo.reproduction import scenarios
-    run = report.load_runs(reproduction[0], "designed", "case4")["ISTSMC"]
+    run = load_runs(reproduction[0], "designed", "case4")["ISTSMC"]
     res = scenario("sensing").assumptions.sensor.resolution()
     measured = res * np.floor(np.column_stack([run.q, run.theta]) / res + 0.5)
     rates = np.column_stack([run.dq, run.dtheta])
@@ -538,7 +543,7 @@ def test_every_run_of_every_seed_records_its_loss_measures_within_the_limits(rep
     _, _, numbers = reproduction
     for key, seeds in numbers.items():
         for seed, n in enumerate(seeds):
-            for case in reproduce.CASES:
+            for case in CASES:
                 runs = n.runs[case]
                 assert runs, (key, seed, case)
                 for name, rec in runs.items():
@@ -641,7 +646,7 @@ def test_case1_overshoot_recomputed_from_the_saved_runs(reproduction):
     finished = 0
     for s in SCENARIOS:
         target = math.radians(s.assumptions.step_deg)
-        for name, r in report.load_runs(out, s.key, "case1").items():
+        for name, r in load_runs(out, s.key, "case1").items():
             entry = numbers[s.key][0].case1.run(name)
             assert entry.ok == r.ok and entry.status == r.status, (s.key, name)
             if r.ok:

@@ -9,6 +9,7 @@ import flexexo as fx
 from flexexo.model import dynamics as model, symbolic
 from flexexo.reproduction import reproduce, scenarios
 from flexexo.paper import surface_gains
+from flexexo.reproduction.cases import FAULT_GAIN, fault_perturbation
 
 C = np.array(surface_gains())
 
@@ -85,9 +86,9 @@ def test_case2_fault_perturbation_is_the_residual_of_the_faulted_drive():
     a = scenarios.AS_DESIGNED
     ref = scenarios.sine_reference()
     run = fx.simulate(a.plant(), a.istsmc(), ref, 1.0, x0=a.start(ref, 0))
-    d = reproduce.fault_perturbation(run, a.model(), "gain")
+    d = fault_perturbation(run, a.model(), "gain")
     phi = model.cancellation_residual(run.x, run.tau, a.istsmc().c, a.model(), a.model(),
-                                      delivered=run.tau * np.array([1.0, reproduce.FAULT_GAIN]))
+                                      delivered=run.tau * np.array([1.0, FAULT_GAIN]))
     np.testing.assert_allclose(phi, d, rtol=1e-9, atol=1e-9 * np.abs(d).max())
 
 

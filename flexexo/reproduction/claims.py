@@ -21,7 +21,6 @@ import math
 from dataclasses import dataclass
 
 from flexexo.reproduction._keyed import lookup
-from flexexo.reproduction.rules import *  # noqa: F401,F403  (the names that were here)
 from flexexo.reproduction.rules import (FLOORS, RULES, Verdict, _finite_or_none, _median, _order,
                                         _stat, _undecided, fmt, judge_at_most, judge_event,
                                         judge_number, judge_zero, seed_range)

@@ -13,7 +13,8 @@ import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from flexexo.reproduction.claims import CLAIMS, VERDICT_LABELS, VERDICTS, Verdict, judge
+from flexexo.reproduction.claims import CLAIMS, judge
+from flexexo.reproduction.rules import VERDICTS, VERDICT_LABELS, Verdict
 from flexexo.reproduction.numbers import SeedNumbers, json_safe
 from flexexo.reproduction.plausibility import plausible
 from flexexo.reproduction.scenarios import scenario

@@ -18,11 +18,6 @@ from flexexo.reproduction.numbers import from_json
 from flexexo.reproduction.rules import COMMON_RULES, RULES, VERDICT_LABELS, fmt
 from flexexo.reproduction.cases import CASES
 from flexexo.reproduction.scenarios import SCENARIOS, scenario
-from flexexo.reproduction.case_page import CasePage, case_page  # noqa: F401  (a case's chapter)
-from flexexo.reproduction.figures import *  # noqa: F401,F403  (the names that were here)
-from flexexo.reproduction.figures import case_figure, load_runs, paper_vs_measured_figure  # noqa: F401
-from flexexo.reproduction.tables import *  # noqa: F401,F403
-from flexexo.reproduction.tables import EVIDENCE_PAGES, _NICE, _TEXT  # noqa: F401
 
 __all__ = ["headline", "deciders", "RootCause", "ROOT_CAUSES", "root_causes", "root_causes_table",
            "numbers_moved", "fmt"]

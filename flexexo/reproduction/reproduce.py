@@ -21,13 +21,10 @@ import os
 from pathlib import Path
 
 from flexexo import _manifest
-from flexexo.reproduction.cases import *  # noqa: F401,F403  (the names that were here)
 from flexexo.reproduction.cases import CASES, case_numbers, run_case, run_record
-from flexexo.reproduction.matrix import *  # noqa: F401,F403
 from flexexo.reproduction.matrix import Matrix, judge_all
 from flexexo.reproduction.numbers import SeedNumbers
 from flexexo.reproduction.numbers_file import load_numbers, write_numbers
-from flexexo.reproduction.plausibility import *  # noqa: F401,F403
 from flexexo.reproduction.plausibility import plausibility
 from flexexo.reproduction.scenarios import SCENARIOS, Scenario
 

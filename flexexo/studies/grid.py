@@ -30,7 +30,7 @@ import math
 from flexexo.analysis import metrics
 from flexexo.sim.disturbances import ActuatorFault, Friction
 from flexexo.sim.simulation import rest_state
-from flexexo.reproduction.reproduce import FAULT_GAIN, FAULT_TIME
+from flexexo.reproduction.cases import FAULT_GAIN, FAULT_TIME
 from flexexo.reproduction.scenarios import scenario, sine_reference, step_reference
 from flexexo.studies.spec import StudySpec, _controllers
 

@@ -91,7 +91,7 @@ import numpy as np
 from flexexo.model.params import Params
 from flexexo.sim.disturbances import Friction
 from flexexo.control.sensors import Sensor
-from flexexo.reproduction.reproduce import T_FAULT, T_SINE, T_STEP
+from flexexo.reproduction.cases import T_FAULT, T_SINE, T_STEP
 from flexexo.reproduction.scenarios import LADDER, SCENARIOS, scenario
 
 __all__ = ["Axis", "Metrics", "StudySpec", "load_spec", "spec_from_dict", "CONTROLLERS",

@@ -13,6 +13,7 @@ import numpy as np
 
 from flexexo.reproduction import reproduce
 from flexexo.reproduction.scenarios import scenario
+from flexexo.reproduction.cases import run_case
 
 OUT = Path(__file__).with_name("case_metrics.json")
 #: Scenarios whose Case 4 runs are recorded (seed 0).
@@ -22,7 +23,7 @@ KEYS = ("designed", "sensing", "spring-radian", "first-baseline")
 def compute() -> dict:
     data = {}
     for key in KEYS:
-        runs = reproduce.run_case("case4", scenario(key).assumptions, seed=0)
+        runs = run_case("case4", scenario(key).assumptions, seed=0)
         data[key] = {}
         for name, r in runs.items():
             entry = {"status": r.status, "t_end": float(r.t[-1])}
