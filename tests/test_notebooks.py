@@ -190,3 +190,17 @@ def test_no_notebook_spells_the_reproduction_folder(nb):
     cells = json.loads(nb.read_text())["cells"]
     code = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "code")
     assert "_build" not in code and "reproduction\")" not in code, nb.name
+
+
+_SHOWN_GLUE = re.compile(r"glue\([^)]*display=True\)|\.figures\(\)")
+
+
+@pytest.mark.parametrize("nb_path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_a_figure_shown_in_jupyter_is_shown_once_in_the_book(nb_path):
+    """A cell that displays a glued figure (so that Jupyter shows it) is tagged remove-output:
+    the book then shows the figure once, where the text places it with {glue:figure}."""
+    cells = json.loads(nb_path.read_text())["cells"]
+    bad = [c.get("id") for c in cells if c["cell_type"] == "code"
+           and _SHOWN_GLUE.search("".join(c["source"]))
+           and "remove-output" not in c["metadata"].get("tags", [])]
+    assert not bad, f"{nb_path.name}: cells {bad} display a glued figure without remove-output"

@@ -231,12 +231,17 @@ class CasePage:
         return figs
 
     def figures(self) -> None:
-        """Glue the chapter's figures under their names (:data:`CASE_PAGES`) and write its bundle."""
+        """Glue the chapter's figures under their names (:data:`CASE_PAGES`) and write its bundle.
+
+        The figures are also displayed, so that the notebook shows them when it is run in
+        Jupyter; the book shows each once, where its text places it, because the chapter's
+        cell that calls this is tagged ``remove-output``.
+        """
         import matplotlib.pyplot as plt
         from myst_nb import glue
 
         for name, fig in self.make_figures().items():
-            glue(name, fig, display=False)
+            glue(name, fig, display=True)
             plt.close(fig)
 
     @property
