@@ -204,3 +204,12 @@ def test_a_figure_shown_in_jupyter_is_shown_once_in_the_book(nb_path):
            and _SHOWN_GLUE.search("".join(c["source"]))
            and "remove-output" not in c["metadata"].get("tags", [])]
     assert not bad, f"{nb_path.name}: cells {bad} display a glued figure without remove-output"
+    # a figure glued without display (its cell shows other outputs) is displayed by the next
+    # cell, which the book removes
+    code = [c for c in cells if c["cell_type"] == "code"]
+    hidden = [i for i, c in enumerate(code)
+              if re.search(r"glue\([^)]*fig[^)]*display=False\)", "".join(c["source"]))]
+    unshown = [code[i].get("id") for i in hidden
+               if i + 1 >= len(code) or "display(fig" not in "".join(code[i + 1]["source"])
+               or "remove-cell" not in code[i + 1]["metadata"].get("tags", [])]
+    assert not unshown, f"{nb_path.name}: cells {unshown} glue a figure that Jupyter never shows"
