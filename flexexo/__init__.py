@@ -18,6 +18,7 @@ from flexexo.model import (PARAM_NAMES, Params, casadi_function, coriolis_matrix
                            equivalent_control, gravity_vector, joint_derivatives, linearization,
                            mass_matrix, plant_rhs, sliding_variable)
 from flexexo.control import ISTSMC, PID, STSMC, Controller, Sensor, SuperTwisting
+from flexexo.sim import ClosedLoop, SimulationResultList
 from flexexo.sim import (ActuatorFault, Constant, ExternalTorque, Friction, LossCriterion,
                          Reference, SimulationResult, Sine, Step, load_result, rest_state,
                          simulate, simulate_batch)
@@ -32,3 +33,4 @@ __all__ = ["Params", "PARAM_NAMES", "mass_matrix", "coriolis_matrix", "gravity_v
            "LossCriterion", "SimulationResult", "simulate", "simulate_batch", "rest_state",
            "load_result", "CExport", "export_c", "replay_c", "replay_python",
            "accuracy_orders", "sampled_sup"]
+__all__ += ["ClosedLoop", "SimulationResultList"]

@@ -21,7 +21,7 @@ import pytest
 
 import flexexo as fx
 from flexexo import _compile
-from flexexo.sim import engine, layouts, simulation
+from flexexo.sim import _runs, engine, layouts, simulation
 
 needs_cc = pytest.mark.skipif(_compile.find_compiler() is None, reason="no C compiler")
 
@@ -104,16 +104,16 @@ def test_record_every_must_be_a_positive_integer(bad):
 
 def test_a_run_too_large_for_memory_is_refused_with_the_decimation_to_use(monkeypatch):
     p, ctrl, ref = _case4()
-    monkeypatch.setattr(simulation, "_available_memory", lambda: 100e6)
+    monkeypatch.setattr(_runs, "_available_memory", lambda: 100e6)
     with pytest.raises(ValueError, match=r"^T: expected a run whose records fit in memory") as info:
         fx.simulate(p, ctrl, ref, T=1e4)  # a million samples: about 0.28 GB of records
     msg = str(info.value)
     suggest = int(msg.split("record_every=")[1].split()[0])
     assert suggest > 1
     # The suggestion is enough: the same run, so decimated, passes the check.
-    simulation._check_memory(10**6, suggest, 0.01)
+    _runs._check_memory(10**6, suggest, 0.01)
     with pytest.raises(ValueError):
-        simulation._check_memory(10**6, suggest - 1, 0.01)
+        _runs._check_memory(10**6, suggest - 1, 0.01)
 
 
 def test_the_record_layout_is_what_results_read():

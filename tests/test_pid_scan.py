@@ -208,8 +208,6 @@ def test_bad_pid_options(kw, msg):
     (lambda: ps.scan(plant_links="beam"), "plant_links: expected one of"),
     (lambda: ps.sampled_loop_matrix(fx.Params.paper(), fx.PID.paper(), [0, 0], method="euler"),
      "method: expected one of"),
-    (lambda: ps.sampled_loop_matrix(fx.Params.paper(), fx.PID.paper(), [0, 0], Ts=0.02),
-     "Ts: expected the PID's own sample time 0.01, got 0.02"),
     (lambda: ps.sampled_loop_matrix(fx.Params.paper(), fx.PID.paper(), [0, 0], substeps=0),
      "substeps: expected a positive integer"),
     (lambda: ps.equilibrium(fx.Params.paper(), fx.PID(1.0, 0.0, 0.0, Ts=0.01), [0, 0]),

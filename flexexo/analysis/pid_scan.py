@@ -41,9 +41,9 @@ from flexexo import _validation as v
 from flexexo.control import PID
 from flexexo.model.dynamics import casadi_function, gravity_vector
 from flexexo.model.params import PARAM_NAMES, Params
-from flexexo.sim.sample_graph import _substep_function
+from flexexo.sim import layouts
+from flexexo.sim.closed_loop import ClosedLoop, rest_state
 from flexexo.sim.sample_graph import DEFAULT_SUBSTEPS
-from flexexo.sim.simulation import rest_state
 
 __all__ = ["Equilibrium", "ScanRow", "READINGS", "EQUILIBRIA", "REDUCER_RATIO",
            "gain_scaled_constants", "pid_for_reading", "sample_map", "equilibrium",
@@ -222,52 +222,66 @@ def _check_substeps(substeps):
     return int(substeps)
 
 
-def _sample_time(pid, Ts):
-    if Ts is None:
-        return pid.Ts
-    Ts = v.positive(Ts, "Ts")
-    if Ts != pid.Ts:
-        raise ValueError(f"Ts: expected the PID's own sample time {pid.Ts}, got {Ts}")
-    return Ts
-
-
-#: Built Functions, keyed by what their graph depends on: the PID's structure()
-#: and the length of its constants (which models it carries), as the simulator's cache.
+#: Built Functions, keyed by what their graph depends on: the closed loop's structure()
+#: (the PID's, the substeps, the integrator, the estimator) and the length of the PID's
+#: constants (which models it carries), as the simulator's cache.
 _CACHE: dict = {}
 
 
-def _sample_function(structure: tuple, n_k: int, Ts: float, substeps: int, law: ca.Function):
-    key = ("sample", structure, n_k, Ts, substeps)
+def _loop(pid: PID, substeps: int, plant: Params | None = None) -> ClosedLoop:
+    """The simulator's loop around ``pid``: exact sampled measurements, no friction, no limit.
+
+    The plant and the PID's constants are inputs of the map, not of its graph:
+    any plant gives the same sample function.
+    """
+    return ClosedLoop(plant if plant is not None else Params.paper(), pid, substeps=substeps,
+                      integrator="rk4", loss=None)
+
+
+def _sample_function(loop: ClosedLoop):
+    key = ("sample", loop.structure(), len(loop.controller.constants()))
     if key not in _CACHE:
-        _CACHE[key] = _build_sample_function(n_k, Ts, substeps, law)
+        _CACHE[key] = _build_sample_function(loop)
     return _CACHE[key]
 
 
-def _build_sample_function(n_k: int, Ts: float, substeps: int, law: ca.Function):
+def _build_sample_function(loop: ClosedLoop):
+    """The loop's own one-sample graph with ``z = [x, xc]`` as its state.
+
+    The input row is a constant reference with no noise, fault or external
+    torque; the settings are the loop's, with the plant and the PID's constants
+    left as the map's arguments. The rate estimator's state is not part of
+    ``z``: with exact rates nothing the map returns depends on it.
+    """
+    n_k = len(loop.controller.constants())
     z, r = ca.MX.sym("z", N_X + N_XC), ca.MX.sym("r", 10)
     k, p = ca.MX.sym("k", n_k), ca.MX.sym("p", len(PARAM_NAMES))
-    x, xc = z[0:N_X], z[N_X:]
-    tau, xc_next, _ = law(xc, x, r, k)  # exact sensors: the PID measures y = x
-    # the simulator's own integration of one sample under the held torque, over the sample
-    # time the law reads too: the last constant
-    step = _substep_function(substeps, False, substeps)
-    x = step(x, tau, ca.MX.zeros(4), p, ca.MX.zeros(10), PID.sample_time_in(k))
-    z_next = ca.vertcat(x, xc_next)
+    aug, cfg = loop.augmented_layout(), layouts.settings(n_k)
+    base = cfg.split(loop.settings())
+    P = ca.vertcat(*[{"plant": p, "controller": k}.get(name, ca.DM(base[name]))
+                     for name, _ in cfg.blocks])
+    u = ca.vertcat(*[{"r": r, "gain": ca.DM.ones(2)}.get(name, ca.DM.zeros(size))
+                     for name, size in layouts.INPUT.blocks])
+    xa = ca.vertcat(z, ca.DM.zeros(aug.size - (N_X + N_XC)))
+    z_next = loop.sample_function()(xa, u, P)[0][0:N_X + N_XC]
     F = ca.Function("pid_sample", [z, r, k, p], [z_next], ["z", "r", "k", "p"], ["z_next"])
     J = ca.Function("pid_sample_jac", [z, r, k, p], [ca.jacobian(z_next, z)],
                     ["z", "r", "k", "p"], ["dz_next_dz"])
     return F, J
 
 
-def sample_map(pid: PID, Ts: float | None = None, substeps: int = DEFAULT_SUBSTEPS["smooth"]):
+def sample_map(pid: PID, substeps: int = DEFAULT_SUBSTEPS["smooth"]):
     """The one-sample closed-loop map as a CasADi Function ``F(z, r, k, p) -> z_next``.
+
+    The simulator's own sample function
+    (:meth:`flexexo.sim.closed_loop.ClosedLoop.sample_function`) with exact
+    sampled measurements, no friction and no torque limit; the sample time is
+    the one in ``k``, the PID's constants (their last entry).
 
     Parameters
     ----------
     pid : PID
         The controller; its ``law`` and ``structure()`` shape the map.
-    Ts : float, optional
-        Sample time [s]; must be the PID's own (the default).
     substeps : int
         Classical Runge–Kutta steps per sample, as in
         :func:`flexexo.sim.simulation.simulate` (default 5).
@@ -277,7 +291,7 @@ def sample_map(pid: PID, Ts: float | None = None, substeps: int = DEFAULT_SUBSTE
     casadi.Function
         ``z`` (14,) closed-loop state, ``r`` (10,) reference, ``k`` the PID's
         constants (e.g. :func:`gain_scaled_constants`), ``p`` the plant's
-        parameter vector. Zero-order hold over ``Ts``, exact measurements.
+        parameter vector. Zero-order hold over the sample time in ``k``.
 
     Examples
     --------
@@ -288,9 +302,7 @@ def sample_map(pid: PID, Ts: float | None = None, substeps: int = DEFAULT_SUBSTE
     True
     """
     _check_pid(pid)
-    Ts = _sample_time(pid, Ts)
-    return _sample_function(pid.structure(), len(pid.constants()), Ts,
-                            _check_substeps(substeps), pid.law)[0]
+    return _sample_function(_loop(pid, _check_substeps(substeps)))[0]
 
 
 def _law_jacobians(structure: tuple, n_k: int, law: ca.Function):
@@ -421,7 +433,7 @@ def equilibrium(plant: Params, pid: PID, q_eq, *, gain_scale: float = 1.0,
     return Equilibrium(x=x, xc=xc, r=r, tau=tau_eq, residual=residual)
 
 
-def sampled_loop_matrix(plant: Params, pid: PID, q_eq, Ts: float | None = None, *,
+def sampled_loop_matrix(plant: Params, pid: PID, q_eq, *,
                         substeps: int = DEFAULT_SUBSTEPS["smooth"], method: str = "rk4",
                         gain_scale: float = 1.0) -> np.ndarray:
     """Jacobian of the one-sample closed-loop map at the equilibrium at ``q_eq``.
@@ -434,8 +446,6 @@ def sampled_loop_matrix(plant: Params, pid: PID, q_eq, Ts: float | None = None, 
         The controller (its gains scaled by ``gain_scale``).
     q_eq : (2,) array_like
         Joint angles at rest [rad] (see :func:`equilibrium`).
-    Ts : float, optional
-        Sample time [s]; must be the PID's own (the default).
     substeps : int
         Runge–Kutta steps per sample with ``method="rk4"``.
     method : {"rk4", "exact"}
@@ -462,19 +472,18 @@ def sampled_loop_matrix(plant: Params, pid: PID, q_eq, Ts: float | None = None, 
     """
     _check_plant(plant)
     _check_pid(pid)
-    Ts = _sample_time(pid, Ts)
     substeps = _check_substeps(substeps)
     v.choice(method, "method", {"rk4", "exact"})
     eq = equilibrium(plant, pid, q_eq, gain_scale=gain_scale, substeps=substeps)
     k = gain_scaled_constants(pid, gain_scale)
     if method == "rk4":
-        J = _sample_function(pid.structure(), len(k), Ts, substeps, pid.law)[1]
+        J = _sample_function(_loop(pid, substeps, plant))[1]
         return np.array(J(eq.z, eq.r, k, plant.to_vector()), dtype=float)
     lj = _law_jacobians(pid.structure(), len(k), pid.law)
     _, dtau_dxc, dtau_dy, dxc_dxc, dxc_dy = _arrays(lj(eq.xc, eq.x, eq.r, k))
     A, B = _arrays(_plant_jacobians()(eq.x, eq.tau, np.zeros(4), plant.to_vector()))
     aug = np.zeros((N_X + 2, N_X + 2))
-    aug[:N_X, :N_X], aug[:N_X, N_X:] = A * Ts, B * Ts
+    aug[:N_X, :N_X], aug[:N_X, N_X:] = A * pid.Ts, B * pid.Ts  # the loop's one sample time
     E = scipy.linalg.expm(aug)
     Ad, Bd = E[:N_X, :N_X], E[:N_X, N_X:]
     return np.block([[Ad + Bd @ dtau_dy, Bd @ dtau_dxc], [dxc_dy, dxc_dxc]])
@@ -614,7 +623,8 @@ def scan(*, units=READINGS["units"], feedback=READINGS["feedback"],
             rho = float(np.abs(dom))
             rows.append(ScanRow(units=un, feedback=fb, gravity=gr, form=fo, gear=ge, sign=sg,
                                 plane=pl, q_eq_deg=tuple(np.degrees(q).round(10).tolist()),
-                                rho=rho, dominant_hz=float(abs(np.angle(dom)) / (2 * math.pi * Ts)),
+                                rho=rho,
+                                dominant_hz=float(abs(np.angle(dom)) / (2 * math.pi * pid.Ts)),
                                 stable=rho < 1.0))
     return rows
 

@@ -1,6 +1,7 @@
 """Many closed-loop runs at once: local worker processes, or a Dask cluster."""
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import pickle
 from collections.abc import Iterable
@@ -12,12 +13,10 @@ from flexexo.control import Controller
 from flexexo.sim.references import Reference
 from flexexo.model.dynamics import casadi_function
 from flexexo.model.params import PARAM_NAMES, Params
-from flexexo.sim.sample_graph import _integrator
+from flexexo.sim.closed_loop import DEFAULT_BOUNDS, ClosedLoop, _check_start
 from flexexo.sim.loss import DEFAULT_LOSS
-from flexexo.sim.simulation import (_check, _check_memory, _check_start, _default_substeps,
-                                _disturbances, _finish, _horizon, _initial_augmented_state, _loss,
-                                _compile_flag, _Inputs, _meta, _record_every, _Recording,
-                                _settings_vector)
+from flexexo.sim.results import SimulationResultList
+from flexexo.sim._runs import _check_memory, _compile_flag, _record_every, _Recording
 
 __all__ = ["simulate_batch", "SCHEDULER_TIMEOUT"]
 
@@ -46,7 +45,7 @@ def _recording(job):
         U = job["U"]
         source = lambda k0, k1: U[k0:k1]  # noqa: E731 -- the batch's shared inputs
     else:
-        source = _Inputs(*job["inputs"])
+        source = job["loop"].inputs(job["reference"], job["n"])
     return _Recording(source, job["every"])
 
 
@@ -56,7 +55,7 @@ def _result(job, i, run, recording):
     meta = pickle.loads(pickle.dumps(job["meta"][i], pickle.HIGHEST_PROTOCOL))
     if not job["horizon"].compiled:  # what ran here: CasADi's VM, not compiled code
         meta["method"] = "vm-batch"
-    res = _finish(run, recording, job["Ts"], job["n"], job["bounds"], meta)
+    res = job["loop"].finish(run, recording, job["n"], meta)
     return res if job["summary"] is None else job["summary"](res)
 
 
@@ -64,7 +63,7 @@ def _batch_run(job, i):
     """Run ``i`` of the batch ``job``, alone: its result, or ``summary(result)``."""
     recording = _recording(job)
     run = engine.run_chunked(job["horizon"], job["xa0"][i], recording, job["n"], job["P"][i],
-                             job["every"], job["bounds"])
+                             job["every"], job["loop"].bounds)
     return _result(job, i, run, recording)
 
 
@@ -90,7 +89,8 @@ def _batch_block(job, indices):
         recording = _recording(job)  # the inputs, and so the references, are shared
         idx = [int(i) for i in indices]
         runs = engine.run_batch(job["horizon"], [job["xa0"][i] for i in idx], recording,
-                                job["n"], [job["P"][i] for i in idx], job["every"], job["bounds"])
+                                job["n"], [job["P"][i] for i in idx], job["every"],
+                                job["loop"].bounds)
         return [_result(job, i, run, recording) for i, run in zip(idx, runs)]
     return [_batch_run(job, int(i)) for i in indices]
 
@@ -131,7 +131,7 @@ def _dask_block(job, indices):
     The horizon goes into a copy of the job, so blocks run at once in one
     worker's threads share nothing but the read-only job they were sent.
     """
-    return _batch_block({**job, "horizon": _horizon(*job["loop"]),
+    return _batch_block({**job, "horizon": job["loop"].horizon(job["compile"]),
                          "summary": _sendable(job["summary"])}, indices)
 
 
@@ -258,12 +258,14 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
 
     Returns
     -------
-    list
-        In the order of ``plants``: each run's :class:`~flexexo.sim.results.SimulationResult`
+    SimulationResultList or list
+        In the order of ``plants``: each run's :class:`~flexexo.sim.results.SimulationResult`,
+        in a :class:`~flexexo.sim.results.SimulationResultList` (a list with
+        ``statuses``, ``plot`` and ``to_pandas``)
         (the same content as a :func:`~flexexo.sim.simulation.simulate` call with the same
         arguments, except ``meta["method"]``: ``"compiled-batch"``, or ``"vm-batch"`` where
-        CasADi's VM ran the loop), or
-        ``summary`` of it.
+        CasADi's VM ran the loop); with ``summary``, a plain list of
+        ``summary`` of each.
 
     Raises
     ------
@@ -324,46 +326,33 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
         raise ValueError(f"scheduler: expected a Dask scheduler address such as "
                          f"'tcp://host:8786' or a distributed.Client, got {scheduler!r}")
     compile = _compile_flag(kwargs.get("compile", True))
-    friction = kwargs.get("friction")
-    integrator = _integrator(kwargs.get("integrator"), friction is not None)
-    substeps = _default_substeps(kwargs.get("substeps"), friction, integrator)
-    disturbances = _disturbances(kwargs.get("disturbances", ()))
+    # Everything but the plant is shared: the loop is checked once, around the first plant,
+    # and each run is that loop around its own plant.
+    loop = ClosedLoop(plants[0], controller, sensor=kwargs.get("sensor"),
+                      friction=kwargs.get("friction"),
+                      disturbances=kwargs.get("disturbances", ()), tau_max=kwargs.get("tau_max"),
+                      integrator=kwargs.get("integrator"), substeps=kwargs.get("substeps"),
+                      bounds=kwargs.get("bounds", DEFAULT_BOUNDS),
+                      loss=kwargs.get("loss", DEFAULT_LOSS))
     every = _record_every(kwargs.get("record_every", 1))
-    Ts = controller.Ts if isinstance(controller, Controller) else None
-    # Everything but the plant is shared: checked and described once, from the first plant.
-    T_, sensor, tau_max, x0, bounds = _check(plants[0], controller, reference, T, substeps,
-                                             kwargs.get("sensor"), friction, kwargs.get("tau_max"),
-                                             kwargs.get("x0"), "compiled",
-                                             kwargs.get("bounds", (50.0, 500.0)))
-    n = int(round(T_ / Ts))
+    T_, n, x0 = loop._start(reference, T, kwargs.get("x0"))
     if summary is None:
-        _check_memory(n * len(plants), every, Ts)
-    first = _Inputs(reference, Ts, n, sensor, disturbances).first()
+        _check_memory(n * len(plants), every, loop.Ts)
+    first = loop.inputs(reference, n).first()
     x0s = (np.broadcast_to(x0, (len(plants), 8)) if kwargs.get("x0") is not None
            else _rest_states(plants, reference.before(0.0)[0:2]))
     for i, x in enumerate(x0s):  # each plant's own rest state must lie inside the bounds
-        _check_start(x, bounds, f"x0 of plants[{i}] (at rest at q_r(0⁻))")
-    base_P = _settings_vector(plants[0], controller, friction, sensor, tau_max)
-    at = layouts.settings(len(controller.constants())).slice("plant")
-    base_meta = _meta(plants[0], controller, reference, T_, substeps, sensor, friction,
-                      disturbances, tau_max, x0, "compiled-batch")
-    if every > 1:
-        base_meta["record_every"] = every
-    base_meta["integrator"] = integrator
-    loss = _loss(kwargs.get("loss", DEFAULT_LOSS))
-    base_meta["loss"] = None if loss is None else loss.describe()
+        _check_start(x, loop.bounds, f"x0 of plants[{i}] (at rest at q_r(0⁻))")
+    base_meta = loop.meta(reference, T_, x0, "compiled-batch", every)
     xa0s, Ps, metas = [], [], []
     for plant, x in zip(plants, x0s):
-        xa0s.append(_initial_augmented_state(controller, x, first, sensor))
-        P = base_P.copy()
-        P[at] = plant.to_vector()
-        Ps.append(P)
+        each = dataclasses.replace(loop, plant=plant)
+        xa0s.append(each.initial_state(x, first))
+        Ps.append(each.settings())
         metas.append({**base_meta, "plant": plant.to_dict(), "x0": x.tolist()})
-    loop = (controller, substeps, compile, friction is not None, sensor.estimator(), integrator)
-    inputs = (reference, Ts, n, sensor, disturbances)
-    U = _Inputs(*inputs)(0, n) if n * layouts.INPUT.size * 8 <= _SHARED_INPUT_BYTES else None
-    job = dict(loop=loop, n=n, xa0=xa0s, P=Ps, meta=metas, U=U, inputs=inputs, every=every,
-               bounds=bounds, Ts=Ts, summary=summary)
+    U = loop.inputs(reference, n)(0, n) if n * layouts.INPUT.size * 8 <= _SHARED_INPUT_BYTES else None
+    job = dict(loop=loop, compile=compile, n=n, xa0=xa0s, P=Ps, meta=metas, U=U,
+               reference=reference, every=every, summary=summary)
     # Blocks of whole lane groups, at most 64 runs, fewer when their records are long.
     per_block = -(-len(plants) // (4 * workers))
     per_block = min(64, -(-per_block // lanes.LANES) * lanes.LANES)
@@ -372,8 +361,8 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
     blocks = [np.arange(i, min(len(plants), i + per_block))
               for i in range(0, len(plants), per_block)]
     if scheduler is not None:
-        return [r for part in _dask_map(scheduler, job, blocks, scheduler_timeout) for r in part]
-    job["horizon"] = _horizon(*loop)
+        return _collect(_dask_map(scheduler, job, blocks, scheduler_timeout), summary)
+    job["horizon"] = loop.horizon(compile)
     if any(len(b) > 1 for b in blocks):
         job["horizon"].lanes()  # built before the workers fork, so that they share it
     if workers > 1 and len(plants) > 1 and "fork" in multiprocessing.get_all_start_methods():
@@ -386,4 +375,10 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
             del _JOBS[job_id]
     else:
         parts = [_batch_block(job, b) for b in blocks]
-    return [r for part in parts for r in part]
+    return _collect(parts, summary)
+
+
+def _collect(parts, summary):
+    """The blocks' results in order: a SimulationResultList, or the summaries' plain list."""
+    out = [r for part in parts for r in part]
+    return out if summary is not None else SimulationResultList(out)

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SimulationResult", "load_result", "STATE_LABELS", "STATE_UNITS", "LOAD_LIMIT"]
+__all__ = ["SimulationResult", "SimulationResultList", "load_result", "STATE_LABELS",
+           "STATE_UNITS", "DIAG_LABELS", "LOAD_LIMIT"]
 
 #: The default bound on what :func:`load_result` may allocate [bytes]: the arrays' sizes as
 #: their headers declare them, summed, before any is read. 2 GiB is about 7.6 million
@@ -19,6 +20,25 @@ LOAD_LIMIT = 2 ** 31
 STATE_LABELS = ("q1", "q2", "dq1", "dq2", "theta1", "theta2", "dtheta1", "dtheta2")
 #: Units of :data:`STATE_LABELS`.
 STATE_UNITS = ("rad", "rad", "rad/s", "rad/s", "rad", "rad", "rad/s", "rad/s")
+
+#: Names and units of a result's four diagnostics (``diag``), by the controller's family:
+#: the sliding variable ``s`` and the reaching law's integral state ``z``, or PID's error
+#: and its integral.
+DIAG_LABELS = {
+    "sliding": (("s1", "rad/s³"), ("s2", "rad/s³"), ("z1", "rad/s⁴"), ("z2", "rad/s⁴")),
+    "pid": (("e1", "rad"), ("e2", "rad"), ("I1", "rad·s"), ("I2", "rad·s")),
+}
+
+
+def _diag_labels_of(meta) -> tuple:
+    """The diagnostics' labels a run's metadata implies: PID's for ``kind == "pid"``.
+
+    For results that do not carry their labels: read from files (whose format
+    stores the controller's settings, not the labels) or made by hand.
+    """
+    controller = meta.get("controller") if isinstance(meta, dict) else None
+    kind = controller.get("kind") if isinstance(controller, dict) else None
+    return DIAG_LABELS["pid" if kind == "pid" else "sliding"]
 
 
 @dataclass(frozen=True)
@@ -51,6 +71,11 @@ class SimulationResult:
         Human-readable account of the run's end.
     meta : dict
         Settings of the run (plant, controller, sensor, …, package version).
+    diag_labels : tuple of (str, str)
+        Name and unit of each column of ``diag`` (:data:`DIAG_LABELS`): they
+        decide whether the result has ``s`` and ``z``. Given by the loop that
+        made the result; when omitted (a file, a result built by hand), the
+        labels the controller's kind in ``meta`` implies.
     """
 
     t: np.ndarray
@@ -63,6 +88,21 @@ class SimulationResult:
     status: str
     message: str
     meta: dict = field(default_factory=dict)
+    diag_labels: tuple | None = None
+
+    def __post_init__(self):
+        labels = _diag_labels_of(self.meta) if self.diag_labels is None else self.diag_labels
+        labels = tuple((str(name), str(unit)) for name, unit in labels)
+        if len(labels) != 4:
+            raise ValueError(f"diag_labels: expected four (name, unit) pairs, got {labels!r}")
+        object.__setattr__(self, "diag_labels", labels)
+
+    def _diag(self, *names):
+        """The columns of ``diag`` labelled ``names``, or None if the result has none such."""
+        have = [name for name, _ in self.diag_labels]
+        if not all(n in have for n in names):
+            return None
+        return self.diag[:, [have.index(n) for n in names]]
 
     @property
     def q(self):
@@ -91,13 +131,13 @@ class SimulationResult:
 
     @property
     def s(self):
-        """Sliding variable (sliding-mode controllers), else None."""
-        return self.diag[:, 0:2] if self.meta.get("controller", {}).get("kind") != "pid" else None
+        """Sliding variable (sliding-mode controllers), else None: as :attr:`diag_labels` say."""
+        return self._diag("s1", "s2")
 
     @property
     def z(self):
         """Integral state of the reaching law (sliding-mode controllers), else None."""
-        return self.diag[:, 2:4] if self.meta.get("controller", {}).get("kind") != "pid" else None
+        return self._diag("z1", "z2")
 
     @property
     def ok(self) -> bool:
@@ -147,10 +187,7 @@ class SimulationResult:
         for k in range(5):
             for j in (0, 1):
                 out[f"qr{j + 1}_d{k} [{units[k]}]"] = self.ref[:, 2 * k + j]
-        pid = self.meta.get("controller", {}).get("kind") == "pid"
-        names = (("e1", "rad"), ("e2", "rad"), ("I1", "rad·s"), ("I2", "rad·s")) if pid else (
-            ("s1", "rad/s³"), ("s2", "rad/s³"), ("z1", "rad/s⁴"), ("z2", "rad/s⁴"))
-        for j, (name, unit) in enumerate(names):
+        for j, (name, unit) in enumerate(self.diag_labels):
             out[f"diag_{name} [{unit}]"] = self.diag[:, j]
         return out
 
@@ -176,6 +213,46 @@ class SimulationResult:
         df = pd.DataFrame(self.columns(), index=pd.Index(self.t, name="t [s]"))
         df.attrs.update(status=self.status, message=self.message, meta=self.meta)
         return df
+
+    def plot(self, joints=(0, 1), *, label: str = "run", ax=None, title: str | None = None):
+        """The run's joint angles against the reference, its errors and its torques.
+
+        One column of three panels per joint (:func:`flexexo.sim.plots.plot_runs`):
+        the angle and the reference [deg], the error ``q_r − q`` [deg], and the
+        commanded torque [N·m]; a run that was lost or diverged is marked where
+        it stopped.
+
+        Parameters
+        ----------
+        joints : sequence of {0, 1}
+            The joints to draw (0 for joint 1), one column each.
+        label : str
+            The run's legend entry.
+        ax : (3, len(joints)) array of matplotlib Axes, optional
+            Where to draw; a new figure by default.
+        title : str, optional
+            Title of the figure.
+
+        Returns
+        -------
+        numpy.ndarray of matplotlib.axes.Axes, shape (3, len(joints))
+            The panels; ``ax[0, 0].figure`` is the figure.
+
+        Raises
+        ------
+        ValueError
+            If a joint is not 0 or 1, or ``ax`` has another shape.
+
+        Examples
+        --------
+        >>> from flexexo import Params, ISTSMC, Reference, Sine, simulate
+        >>> p = Params.paper()
+        >>> res = simulate(p, ISTSMC.paper(p), Reference(Sine(-0.26, 0.5), Sine(0.35, 0.5)), T=1.0)
+        >>> ax = res.plot()
+        >>> ax.shape, [line.get_label() for line in ax[0, 0].get_lines()]
+        ((3, 2), ['reference', 'run'])
+        """
+        return _plot_grid([self], [label], joints, ax, title)
 
     def to_csv(self, path) -> Path:
         """Write :meth:`columns` as CSV (a header line of names with units, then one row per sample).
@@ -286,6 +363,144 @@ class SimulationResult:
                 raise OSError(f"{msg}: {str(path)!r}") from None
             raise OSError(exc.errno, msg, str(path)) from None
         return path
+
+
+def _plot_grid(results, labels, joints, ax, title):
+    """:func:`flexexo.sim.plots.plot_runs` of ``results`` in one column of three panels per joint."""
+    import matplotlib.pyplot as plt
+
+    from flexexo.sim.plots import plot_runs
+
+    joints = list(joints)
+    if not joints or any(j not in (0, 1) for j in joints):
+        raise ValueError(f"joints: expected a sequence of 0 and 1, got {joints!r}")
+    if ax is None:
+        _, ax = plt.subplots(3, len(joints), figsize=(5 * len(joints), 7), sharex=True,
+                             squeeze=False)
+    ax = np.asarray(ax, dtype=object).reshape(3, -1) if np.size(ax) == 3 * len(joints) else None
+    if ax is None:
+        raise ValueError(f"ax: expected a (3, {len(joints)}) array of Axes")
+    for col, j in enumerate(joints):
+        plot_runs(results, labels, joint=j, ax=ax[:, col])
+    if title:
+        ax[0, 0].figure.suptitle(title)
+    return ax
+
+
+class SimulationResultList(list):
+    """The runs of a batch: a list of :class:`SimulationResult`, with plots and a table.
+
+    It is a list (indexing, ``len``, iteration and equality as a list's; a
+    slice is a :class:`SimulationResultList` too), and adds the runs' statuses
+    at a glance, :meth:`plot` and :meth:`to_pandas`, in the manner of
+    python-control's ``TimeResponseList``.
+
+    Parameters
+    ----------
+    results : iterable of SimulationResult
+        The runs, in order.
+
+    Raises
+    ------
+    ValueError
+        If an item is not a SimulationResult.
+
+    Examples
+    --------
+    >>> import dataclasses
+    >>> from flexexo import Params, ISTSMC, Reference, Sine, simulate_batch
+    >>> p = Params.paper()
+    >>> arms = [dataclasses.replace(p, m2=p.m2 * f) for f in (1.0, 1.1)]
+    >>> r = Reference(Sine(-0.26, 0.5), Sine(0.35, 0.5))
+    >>> runs = simulate_batch(arms, ISTSMC.paper(p), r, T=1.0, workers=1)
+    >>> runs
+    SimulationResultList(2 runs: 2 ok)
+    >>> runs.statuses, len(runs[0].t)
+    (['ok', 'ok'], 100)
+    """
+
+    def __init__(self, results=()):
+        super().__init__(results)
+        for i, r in enumerate(self):
+            if not isinstance(r, SimulationResult):
+                raise ValueError(f"results: expected SimulationResult items, got "
+                                 f"{type(r).__name__} at index {i}")
+
+    def __getitem__(self, index):
+        got = super().__getitem__(index)
+        return SimulationResultList(got) if isinstance(index, slice) else got
+
+    @property
+    def statuses(self) -> list:
+        """Each run's ``status`` (``"ok"``, ``"lost"`` or ``"diverged"``), in order."""
+        return [r.status for r in self]
+
+    @property
+    def ok(self) -> bool:
+        """Whether every run completed."""
+        return all(r.ok for r in self)
+
+    def __repr__(self):
+        counts = {}
+        for status in self.statuses:
+            counts[status] = counts.get(status, 0) + 1
+        parts = ", ".join(f"{k} {s}" for s, k in counts.items())
+        return f"SimulationResultList({len(self)} run{'' if len(self) == 1 else 's'}" \
+               f"{': ' + parts if parts else ''})"
+
+    def plot(self, joints=(0, 1), *, labels=None, ax=None, title: str | None = None):
+        """Every run's angles, errors and torques, one column of three panels per joint.
+
+        Parameters
+        ----------
+        joints : sequence of {0, 1}
+            The joints to draw (0 for joint 1).
+        labels : sequence of str, optional
+            One legend entry per run; ``"run 0"``, ``"run 1"``, … by default.
+        ax : (3, len(joints)) array of matplotlib Axes, optional
+            Where to draw; a new figure by default.
+        title : str, optional
+            Title of the figure.
+
+        Returns
+        -------
+        numpy.ndarray of matplotlib.axes.Axes, shape (3, len(joints))
+
+        Raises
+        ------
+        ValueError
+            If the list is empty, ``labels`` does not hold one label per run,
+            or a joint is not 0 or 1.
+        """
+        labels = [f"run {i}" for i in range(len(self))] if labels is None else list(labels)
+        return _plot_grid(list(self), labels, joints, ax, title)
+
+    def to_pandas(self):
+        """The runs as one pandas DataFrame indexed by (run, time [s]).
+
+        Returns
+        -------
+        pandas.DataFrame
+            The columns of :meth:`SimulationResult.columns`, a ``run`` index
+            level (the position in the list) over ``t [s]``; ``attrs`` holds
+            the runs' ``statuses`` and ``messages``.
+
+        Raises
+        ------
+        ImportError
+            If pandas is not installed.
+        """
+        try:
+            import pandas as pd
+        except ImportError as exc:  # pragma: no cover - depends on the environment
+            raise ImportError("SimulationResultList.to_pandas: expected pandas to be installed "
+                              "(pip install pandas)") from exc
+        frames = [pd.DataFrame(r.columns(), index=pd.Index(r.t, name="t [s]")) for r in self]
+        if not frames:
+            return pd.DataFrame()
+        df = pd.concat(frames, keys=range(len(frames)), names=["run", "t [s]"])
+        df.attrs.update(statuses=self.statuses, messages=[r.message for r in self])
+        return df
 
 
 #: Format tag that :meth:`SimulationResult.save` writes into ``meta_json``.
