@@ -119,7 +119,7 @@ def _compiled_in(k) -> tuple:
 
 
 def _run_time(k) -> tuple:
-    """What the test says is a run-time input: plant, gains, λ, Ts, friction levels, sensor, limit."""
+    """What the test says is a run-time input: plant, gains, λ, Ts, friction, sensor, limit."""
     return (k["lam"], k["Ts"], k["k1"], k["m2"], k["friction"], k["velocity"] != "exact",
             k["counts"], k["tau_max"])
 

@@ -350,7 +350,8 @@ def simulate_batch(plants, controller: Controller, reference: Reference, T: floa
         xa0s.append(each.initial_state(x, first))
         Ps.append(each.settings())
         metas.append({**base_meta, "plant": plant.to_dict(), "x0": x.tolist()})
-    U = loop.inputs(reference, n)(0, n) if n * layouts.INPUT.size * 8 <= _SHARED_INPUT_BYTES else None
+    shared = n * layouts.INPUT.size * 8 <= _SHARED_INPUT_BYTES
+    U = loop.inputs(reference, n)(0, n) if shared else None
     job = dict(loop=loop, compile=compile, n=n, xa0=xa0s, P=Ps, meta=metas, U=U,
                reference=reference, every=every, summary=summary)
     # Blocks of whole lane groups, at most 64 runs, fewer when their records are long.

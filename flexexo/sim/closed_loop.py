@@ -322,8 +322,8 @@ class ClosedLoop:
                              f"{type(self.controller).__name__}")
         self.controller._checked()
         s = self.substeps
-        if s is not None and (isinstance(s, (bool, np.bool_)) or not isinstance(s, (int, np.integer))
-                              or s < 1):
+        if s is not None and (isinstance(s, (bool, np.bool_))
+                              or not isinstance(s, (int, np.integer)) or s < 1):
             raise ValueError(f"substeps: expected a positive integer, got {s!r}")
         if self.sensor is not None and not isinstance(self.sensor, Sensor):
             raise ValueError(f"sensor: expected a flexexo Sensor, got {type(self.sensor).__name__}")
@@ -485,7 +485,8 @@ class ClosedLoop:
         Ts = self.Ts
         T = v.positive(T, "T")
         if T < Ts:
-            raise ValueError(f"T: expected a horizon of at least one sample time Ts = {Ts}, got {T}")
+            raise ValueError(f"T: expected a horizon of at least one sample time Ts = {Ts}, "
+                             f"got {T}")
         if not T / Ts <= engine.LLONG_MAX:  # the loop counts samples in a C long long
             raise ValueError(f"T: expected a horizon of at most {engine.LLONG_MAX} samples of "
                              f"Ts = {Ts} s, got T = {T!r} s ({T / Ts:.3g} samples)")

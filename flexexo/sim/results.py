@@ -131,7 +131,7 @@ class SimulationResult:
 
     @property
     def s(self):
-        """Sliding variable (sliding-mode controllers), else None: as :attr:`diag_labels` say."""
+        """Sliding variable (sliding-mode controllers), else None: as ``diag_labels`` say."""
         return self._diag("s1", "s2")
 
     @property
@@ -366,7 +366,7 @@ class SimulationResult:
 
 
 def _plot_grid(results, labels, joints, ax, title):
-    """:func:`flexexo.sim.plots.plot_runs` of ``results`` in one column of three panels per joint."""
+    """:func:`flexexo.sim.plots.plot_runs` of ``results``: three panels per joint, a column each."""
     import matplotlib.pyplot as plt
 
     from flexexo.sim.plots import plot_runs
