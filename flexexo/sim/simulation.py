@@ -128,6 +128,11 @@ def simulate(plant: Params, controller: Controller, reference: Reference, T: flo
         than one sample time), or the kept samples would not fit in the
         memory available (the message says which ``record_every`` would).
 
+    See Also
+    --------
+    flexexo.sim.closed_loop.ClosedLoop : the loop this builds; ``ClosedLoop(plant,
+        controller, ...).run(reference, T, ...)`` gives the same result.
+
     Examples
     --------
     Case 4's sines for 20 s, the controller knowing the plant exactly and
