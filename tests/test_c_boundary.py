@@ -17,6 +17,8 @@ import pytest
 import flexexo as fx
 from flexexo import _compile
 from flexexo.sim import engine, layouts, simulation
+from flexexo.sim import closed_loop
+from flexexo.sim import _runs
 
 needs_cc = pytest.mark.skipif(_compile.find_compiler() is None, reason="no C compiler")
 COMPILE = [pytest.param(True, marks=needs_cc, id="compiled"), pytest.param(False, id="vm")]
@@ -30,11 +32,11 @@ BOUNDS = (50.0, 500.0)
 def _loop(compile, n=50):
     """A horizon and everything one run of it takes: (horizon, xa0, U, P)."""
     ctrl, sensor = fx.ISTSMC.paper(P), fx.Sensor()
-    horizon = simulation._horizon(ctrl, 5, compile, False, sensor.estimator(), "rk4")
+    horizon = closed_loop._horizon(ctrl, 5, compile, False, sensor.estimator(), "rk4")
     assert horizon.compiled == compile
-    U = simulation._Inputs(SINES, ctrl.Ts, n, sensor, ())(0, n)
-    xa0 = simulation._initial_augmented_state(ctrl, fx.rest_state([0.0, 0.0], P), U[0], sensor)
-    settings = simulation._settings_vector(P, ctrl, None, sensor, np.full(2, np.inf))
+    U = _runs._Inputs(SINES, ctrl.Ts, n, sensor, ())(0, n)
+    xa0 = closed_loop._initial_augmented_state(ctrl, fx.rest_state([0.0, 0.0], P), U[0], sensor)
+    settings = closed_loop._settings_vector(P, ctrl, None, sensor, np.full(2, np.inf))
     return horizon, xa0, U, settings
 
 

@@ -15,6 +15,7 @@ import pytest
 import flexexo as fx
 from flexexo import _compile
 from flexexo.sim import simulation
+from flexexo.sim import closed_loop
 
 #: The compiled library and the VM run the same graph.
 TOL = 1e-9
@@ -24,7 +25,7 @@ pytestmark = pytest.mark.skipif(_compile.find_compiler() is None, reason="no C c
 
 
 def _clear():
-    simulation._clear_caches()
+    closed_loop._clear_caches()
     _compile._warned = False
 
 
@@ -50,7 +51,7 @@ def _run(name, compile=True):
     p, ctrls = _controllers()
     ref = fx.Reference(fx.Sine(math.radians(-15), 0.5), fx.Sine(math.radians(20), 0.5))
     res = fx.simulate(p, ctrls[name], ref, T, compile=compile)
-    simulation._clear_caches()
+    closed_loop._clear_caches()
     return res
 
 
@@ -216,7 +217,7 @@ def test_the_result_names_the_vm_when_the_vm_ran(cache, reference, monkeypatch):
     ref = fx.Reference(fx.Sine(math.radians(-15), 0.5), fx.Sine(math.radians(20), 0.5))
     batch = fx.simulate_batch([p, p], ctrls["STSMC"], ref, T, workers=1)
     assert [r.meta["method"] for r in batch] == ["vm-batch"] * 2
-    simulation._clear_caches()
+    closed_loop._clear_caches()
     monkeypatch.delenv("CC")
     batch = fx.simulate_batch([p, p], ctrls["STSMC"], ref, T, workers=1)
     assert [r.meta["method"] for r in batch] == ["compiled-batch"] * 2

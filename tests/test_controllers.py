@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import flexexo as fx
+from flexexo.sim import closed_loop
 from flexexo.paper import TABLE2, surface_gains
 
 C_TRIPLE = surface_gains("triple_pole")
@@ -244,14 +245,14 @@ def test_one_compiled_loop_serves_every_sample_time(paper_params, kind):
     assert len({c.structure() for c in ctrls}) == 1
     assert len({id(c.law) for c in ctrls}) == 1
     assert [c.constants()[-1] for c in ctrls] == [0.01, 0.004, 0.0125]
-    simulation._clear_caches()
+    closed_loop._clear_caches()
     for c in ctrls:
         compiled = fx.simulate(paper_params, c, ref, T=0.5, sensor=sensor)
         python = fx.simulate(paper_params, c, ref, T=0.5, sensor=sensor, method="python")
         assert compiled.status == "ok" and compiled.t.size == round(0.5 / c.Ts)
         for k in ("x", "tau", "diag"):
             np.testing.assert_array_equal(getattr(compiled, k), getattr(python, k), err_msg=k)
-    assert len(simulation._HORIZONS) == 1
+    assert len(closed_loop._HORIZONS) == 1
 
 
 def test_one_compiled_loop_serves_every_lambda_of_the_explicit_law(paper_params):
@@ -265,9 +266,9 @@ def test_one_compiled_loop_serves_every_lambda_of_the_explicit_law(paper_params)
     ctrls = [fx.ISTSMC(surface_gains("triple_pole"), 40.0, 200.0, lam, 0.01, paper_params)
              for lam in lams]
     assert len({c.structure() for c in ctrls}) == 1
-    simulation._clear_caches()
+    closed_loop._clear_caches()
     runs = [fx.simulate(paper_params, c, ref, T=1.0) for c in ctrls]
-    assert len(simulation._HORIZONS) == 1
+    assert len(closed_loop._HORIZONS) == 1
     for lam, c, res in zip(lams, ctrls, runs):
         s, z = res.diag[:, 0:2], res.diag[:, 2:4]
         want = z[:-1] - c.Ts * c.k2 * np.abs(s[:-1]) ** (1 + 2 * lam) * np.sign(s[:-1])

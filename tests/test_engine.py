@@ -21,7 +21,9 @@ import pytest
 
 import flexexo as fx
 from flexexo import _compile
-from flexexo.sim import engine, layouts, simulation
+from flexexo.sim import _runs, engine, layouts, simulation
+from flexexo.sim import sample_graph
+from flexexo.sim import closed_loop
 
 needs_cc = pytest.mark.skipif(_compile.find_compiler() is None, reason="no C compiler")
 
@@ -104,16 +106,16 @@ def test_record_every_must_be_a_positive_integer(bad):
 
 def test_a_run_too_large_for_memory_is_refused_with_the_decimation_to_use(monkeypatch):
     p, ctrl, ref = _case4()
-    monkeypatch.setattr(simulation, "_available_memory", lambda: 100e6)
+    monkeypatch.setattr(_runs, "_available_memory", lambda: 100e6)
     with pytest.raises(ValueError, match=r"^T: expected a run whose records fit in memory") as info:
         fx.simulate(p, ctrl, ref, T=1e4)  # a million samples: about 0.28 GB of records
     msg = str(info.value)
     suggest = int(msg.split("record_every=")[1].split()[0])
     assert suggest > 1
     # The suggestion is enough: the same run, so decimated, passes the check.
-    simulation._check_memory(10**6, suggest, 0.01)
+    _runs._check_memory(10**6, suggest, 0.01)
     with pytest.raises(ValueError):
-        simulation._check_memory(10**6, suggest - 1, 0.01)
+        _runs._check_memory(10**6, suggest - 1, 0.01)
 
 
 #: A coarse encoder (1000 counts per revolution) on every angle, rates exact: the measured
@@ -318,29 +320,29 @@ def test_a_law_is_built_from_its_structure_alone():
 
 def test_controllers_differing_only_in_gains_share_one_loop_and_differ_in_results():
     p, ctrl, ref = _case4()
-    simulation._clear_caches()
+    closed_loop._clear_caches()
     a = fx.simulate(p, ctrl, ref, T=1.0)
     stiffer = fx.ISTSMC(ctrl.c, 2 * ctrl.k1, 2 * ctrl.k2, ctrl.lam, ctrl.Ts, p)
     b = fx.simulate(p, stiffer, ref, T=1.0)
-    assert len(simulation._HORIZONS) == 1
+    assert len(closed_loop._HORIZONS) == 1
     assert not np.allclose(a.tau, b.tau, rtol=0, atol=1e-6)
     fresh = fx.ISTSMC(ctrl.c, 2 * ctrl.k1, 2 * ctrl.k2, ctrl.lam, ctrl.Ts, p)
-    simulation._clear_caches()
+    closed_loop._clear_caches()
     np.testing.assert_array_equal(fx.simulate(p, fresh, ref, T=1.0).tau, b.tau)
 
 
 def test_the_compiled_graph_is_flattened_with_shared_subexpressions_and_the_same_floats():
     p, ctrl, ref = _case4()
-    sample = simulation._sample_function(ctrl, 5, False, fx.Sensor().estimator())
+    sample = sample_graph._sample_function(ctrl, 5, False, fx.Sensor().estimator())
     flat = engine._flattened(sample)
     assert flat.n_instructions() < 0.8 * sample.expand().n_instructions()
     rng = np.random.default_rng(4)
     x0 = fx.rest_state([0.2, -0.3], p)
     U = np.column_stack([ref.at(np.zeros(1)), rng.normal(0, 1e-4, (1, 4)), np.ones((1, 2)),
                          np.zeros((1, 4))])[0]
-    xa = simulation._initial_augmented_state(ctrl, x0, U, fx.Sensor())
+    xa = closed_loop._initial_augmented_state(ctrl, x0, U, fx.Sensor())
     xa[8:10] = [0.3, -0.1]  # some integral state z
-    P = simulation._settings_vector(p, ctrl, None, fx.Sensor(velocity="difference"),
+    P = closed_loop._settings_vector(p, ctrl, None, fx.Sensor(velocity="difference"),
                                     np.full(2, np.inf))
     for a, b in zip(sample(xa, U, P), flat(xa, U, P)):
         np.testing.assert_array_equal(np.array(a), np.array(b))
@@ -348,7 +350,7 @@ def test_the_compiled_graph_is_flattened_with_shared_subexpressions_and_the_same
 
 def test_a_looped_graph_is_not_unrolled():
     p, ctrl, _ = _case4()
-    sample = simulation._sample_function(ctrl, 80, True, fx.Sensor().estimator())
+    sample = sample_graph._sample_function(ctrl, 80, True, fx.Sensor().estimator())
     assert engine._flattened(sample) is sample
 
 

@@ -25,6 +25,8 @@ import pytest
 import flexexo as fx
 from flexexo import _compile
 from flexexo.sim import engine, lanes, simulation
+from flexexo.sim import sample_graph
+from flexexo.sim import closed_loop
 from flexexo.model import trig
 
 pytestmark = pytest.mark.skipif(_compile.find_compiler() is None, reason="no C compiler")
@@ -166,7 +168,7 @@ def test_every_controller_kind_has_a_lane_form(kind):
     ctrl = _kinds(p)[kind]
     sensor = fx.Sensor(velocity="difference")
     # friction with 5 classical steps: a flattened graph holding every kind of statement
-    h = simulation._horizon(ctrl, 5, True, True, sensor.estimator(), integrator="rk4")
+    h = closed_loop._horizon(ctrl, 5, True, True, sensor.estimator(), integrator="rk4")
     lanes.lane_source(engine._casadi_source(engine._flattened(h.sample)))  # raises if not
     assert h.lanes() is not None
 
@@ -243,12 +245,12 @@ def test_a_large_graph_is_neither_flattened_nor_given_lanes(substeps, friction, 
     p = fx.Params.paper()
     ctrl = fx.ISTSMC.paper(p)
     est = fx.Sensor().estimator()
-    sample = simulation._sample_function(ctrl, substeps, friction, est,
+    sample = sample_graph._sample_function(ctrl, substeps, friction, est,
                                          integrator=integrator)
     assert engine._flattened(sample) is sample
-    h = simulation._horizon(ctrl, substeps, True, friction, est, integrator=integrator)
+    h = closed_loop._horizon(ctrl, substeps, True, friction, est, integrator=integrator)
     assert h.lanes() is None
-    small = simulation._sample_function(ctrl, 5, False, est)
+    small = sample_graph._sample_function(ctrl, 5, False, est)
     assert engine._flattened(small) is not small
 
 
@@ -334,7 +336,7 @@ def test_a_replaced_controller_runs_its_new_law(change):
     """The law follows the controller's settings: a controller replaced with new settings
     after a run runs the law of its new settings, and leaves no stale loop for fresh
     controllers of them."""
-    simulation._clear_caches()
+    closed_loop._clear_caches()
     p = fx.Params.paper()
     ctrl, changes, fresh = _changes(p)[change]
     fx.simulate(p, ctrl, SINES, 2.0)  # builds (and caches) the law and loop of the old settings

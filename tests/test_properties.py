@@ -35,7 +35,8 @@ from flexexo.model.params import Params
 from flexexo.sim.references import Constant, Reference, Sine, Step
 from flexexo.control.sensors import Sensor
 from flexexo.sim.disturbances import ActuatorFault, ExternalTorque, Friction
-from flexexo.sim.simulation import rest_state, simulate
+from flexexo.sim.closed_loop import rest_state
+from flexexo.sim.simulation import simulate
 
 # Each new sample time compiles (or at least builds) a new sample Function.
 SAMPLE_TIMES = (0.01, 0.005)

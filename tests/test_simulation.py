@@ -319,7 +319,7 @@ def test_a_run_the_memory_check_admits_completes_under_an_address_space_limit():
     code = textwrap.dedent('''
         import resource
         import flexexo as fx
-        from flexexo.sim import simulation as S
+        from flexexo.sim import _runs as S
         p = fx.Params.paper()
         c = fx.ISTSMC.paper(model=p)
         ref = fx.Reference(fx.Sine(-0.26, 0.5), fx.Sine(0.35, 0.5))

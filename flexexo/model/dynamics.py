@@ -356,7 +356,7 @@ def state_space(x, tau, p: Params, w=None):
     Parameters
     ----------
     x : (8,) array_like
-        Operating state [rad, rad/s]; at rest, :func:`flexexo.sim.simulation.rest_state`.
+        Operating state [rad, rad/s]; at rest, :func:`flexexo.sim.closed_loop.rest_state`.
     tau : (2,) array_like
         Operating torques [N·m] (at rest, ``G(q)``).
     p : Params

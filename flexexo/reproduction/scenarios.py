@@ -51,7 +51,7 @@ from flexexo.sim.references import Constant, Reference, Sine, Step
 from flexexo.sim.sample_graph import INTEGRATORS
 from flexexo.control.sensors import Sensor
 from flexexo.sim.disturbances import Friction
-from flexexo.sim.simulation import rest_state
+from flexexo.sim.closed_loop import rest_state
 
 __all__ = ["Assumptions", "Scenario", "LADDER", "READINGS", "SENSITIVITY", "FIRST_BASELINE",
            "SCENARIOS", "AS_DESIGNED", "AS_PRINTED", "BASE_CANDIDATES", "SENSING_AS_REVISED",
@@ -299,7 +299,7 @@ class Assumptions:
         -------
         numpy.ndarray, shape (8,), or None
             None if ``start_tolerance`` is 0 (at rest exactly at ``q_r(0⁻)``);
-            else :func:`flexexo.sim.simulation.rest_state` of the plant at
+            else :func:`flexexo.sim.closed_loop.rest_state` of the plant at
             ``q_r(0⁻) + δ``, δ uniform in ±``start_tolerance`` per joint from
             a generator seeded with ``(seed, 2)`` (the sensor uses ``seed``
             and ``(seed, 1)``).

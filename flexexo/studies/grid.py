@@ -29,7 +29,7 @@ import math
 
 from flexexo.analysis import metrics
 from flexexo.sim.disturbances import ActuatorFault, Friction
-from flexexo.sim.simulation import rest_state
+from flexexo.sim.closed_loop import rest_state
 from flexexo.reproduction.cases import FAULT_GAIN, FAULT_TIME
 from flexexo.reproduction.scenarios import scenario, sine_reference, step_reference
 from flexexo.studies.spec import StudySpec, _controllers
@@ -73,8 +73,8 @@ def case_inputs(a, case: str) -> tuple:
     -------
     (Reference, tuple)
         The reference, and Case 2's actuator fault (motor 2's torque times
-        :data:`~flexexo.reproduction.reproduce.FAULT_GAIN` from
-        :data:`~flexexo.reproduction.reproduce.FAULT_TIME` s on) or ``()``.
+        :data:`~flexexo.reproduction.cases.FAULT_GAIN` from
+        :data:`~flexexo.reproduction.cases.FAULT_TIME` s on) or ``()``.
     """
     reading = {"case2": a.case2_reference, "case3": a.case3_reference}.get(case, "sine")
     ref = step_reference(a) if case == "case1" or reading == "step" else sine_reference()
