@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from flexexo.control.differentiators import (LEVANT_LAMBDAS, FilteredDifference, LevantDifferentiator,
-                                     estimate)
+                                             estimate)
 
 
 # --------------------------------------------------------------------------- helpers

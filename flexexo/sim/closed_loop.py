@@ -41,7 +41,7 @@ from flexexo.sim.loss import DEFAULT_LOSS, LossCriterion, first_loss
 from flexexo.sim.references import Reference
 from flexexo.sim.results import DIAG_LABELS, STATE_LABELS, SimulationResult
 from flexexo.sim._runs import (_check_memory, _compile_flag, _Inputs, _python_loop,
-                              _record_every, _Recording, _shared_inputs)
+                               _record_every, _Recording, _shared_inputs)
 from flexexo.sim.sample_graph import _integrator, _quantize, _sample_function, _substeps
 
 __all__ = ["ClosedLoop", "rest_state"]
