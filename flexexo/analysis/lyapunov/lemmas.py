@@ -174,7 +174,7 @@ def vdot_over_h_on_sphere(lam, k1, k2, coef=None, n=721):
         ``V̇/H`` at those points (dimensionless; ``V̇ = ∇V·f`` along Eq. (13)
         without perturbation, with the gradient in closed form, so exact also
         on the axis ``γ2 = 0``, where the central differences of
-        :func:`~flexexo.analysis.lyapunov.homogeneity.Vdot` are not).
+        :func:`~flexexo.analysis.lyapunov.Vdot` are not).
 
     Raises
     ------
