@@ -125,8 +125,18 @@ def write_text(path: Path, text: str, encoding: str = "utf-8") -> str:
     str
         The SHA-256 of what was written.
     """
+    return write_bytes(path, text.encode(encoding))
+
+
+def write_bytes(path: Path, data: bytes) -> str:
+    """Write ``data`` to ``path`` whole: a temporary file beside it, then renamed (mode 0644).
+
+    Returns
+    -------
+    str
+        The SHA-256 of what was written.
+    """
     path = Path(path)
-    data = text.encode(encoding)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
     try:
         with os.fdopen(fd, "wb") as f:

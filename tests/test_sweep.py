@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import flexexo as fx
+from flexexo import _manifest
 from flexexo.__main__ import main
 from flexexo.analysis import metrics
 from flexexo.control import ISTSMC, STSMC
@@ -113,18 +114,18 @@ def test_an_interrupted_sweep_resumes_into_the_same_table(tmp_path, monkeypatch)
     with pytest.raises(ValueError, match="not complete"):
         load_sweep(out)
     # stopped halfway through writing the second chunk: its file written, study.json not
-    real = sweep_module._write_bytes
+    real = _manifest.write_bytes
 
     def stop_at_study(path, data):
         if path.name == "study.json" and (out / "chunks" / "chunk-00001.parquet").exists():
             (path.parent / ".study.json.x1.part").write_bytes(data[:10])  # a torn temp file
             raise KeyboardInterrupt
-        real(path, data)
+        return real(path, data)
 
-    monkeypatch.setattr(sweep_module, "_write_bytes", stop_at_study)
+    monkeypatch.setattr(_manifest, "write_bytes", stop_at_study)
     with pytest.raises(KeyboardInterrupt):
         run_sweep(spec, out, progress=False)
-    monkeypatch.setattr(sweep_module, "_write_bytes", real)
+    monkeypatch.setattr(_manifest, "write_bytes", real)
     calls = []
     real_chunk = sweep_module._run_chunk
     monkeypatch.setattr(sweep_module, "_run_chunk",

@@ -48,11 +48,9 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import os
 import re
 import socket
 import sys
-import tempfile
 from pathlib import Path
 
 from flexexo import _manifest
@@ -134,19 +132,6 @@ def render_spec(spec: StudySpec) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _write_bytes(path: Path, data: bytes) -> None:
-    """``data`` to ``path`` whole: a temporary file beside it, then renamed (mode 0644)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".part")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 class _Folder:
     """The output folder and its manifest: every write is listed as pending, then as done."""
 
@@ -158,7 +143,7 @@ class _Folder:
         hashes = {rel: hashlib.sha256(data).hexdigest() for rel, data in files.items()}
         _manifest.write(self.out, WRITER, self.listed, pending=hashes)
         for rel, data in files.items():
-            _write_bytes(self.out / rel, data)
+            _manifest.write_bytes(self.out / rel, data)
         self.listed.update(hashes)
         _manifest.write(self.out, WRITER, self.listed)
 
