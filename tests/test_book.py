@@ -79,8 +79,8 @@ def test_api_reference_lists_every_public_name(built_book):
         inv = InventoryFile.load(f, "", lambda base, uri: uri)
     documented = {name for entries in inv.values() for name in entries}
     api = (ROOT / "book" / "api.md").read_text()
-    modules = re.findall(r"automodule:: (flexexo\.\w+)", api)
-    assert len(modules) >= 10
+    modules = re.findall(r"automodule:: (flexexo[\w.]*)", api)  # every module, at any depth
+    assert len(modules) >= 40
     def attr(dotted, name):
         try:
             return getattr(importlib.import_module(dotted), name, None)
