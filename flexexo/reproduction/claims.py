@@ -13,7 +13,7 @@ cannot reward a failure: "no overshoot" needs a run that reached its target, a
 comparison needs both sides to track, and where both sides fail nothing is
 tested.
 
-The rules' names (:mod:`flexexo.reproduction.rules`) remain importable from here.
+The rules themselves live in :mod:`flexexo.reproduction.rules`.
 """
 from __future__ import annotations
 

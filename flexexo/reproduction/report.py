@@ -1,6 +1,8 @@
-"""Render the reproduction for the book: case pages, the verdict matrix, the scenarios.
+"""The reproduction summed up for the book: the headline, its deciders, the root causes.
 
-Every chapter of the book that shows results calls these functions on what
+The tables, figures and case chapters are in :mod:`~flexexo.reproduction.tables`,
+:mod:`~flexexo.reproduction.figures` and :mod:`~flexexo.reproduction.case_page`. The
+chapters call these functions on what
 :func:`flexexo.reproduction.reproduce.load_or_run` returns, so the chapters hold no
 result-handling code of their own and every number they show is computed.
 Functions return Markdown strings (for ``IPython.display.Markdown``) or

@@ -10,9 +10,9 @@ reduces each run to its numbers (:class:`~flexexo.reproduction.numbers.SeedNumbe
 NPZ files under ``data/<scenario>/``, published whole. :func:`load_or_run`
 reuses a folder this code wrote; :func:`book_reproduction` is the book's.
 
-The names of the modules this one was split into (:mod:`~flexexo.reproduction.cases`,
-:mod:`~flexexo.reproduction.plausibility`, :mod:`~flexexo.reproduction.matrix`)
-remain importable from here.
+How a case is run, whether a scenario is plausible and how the matrix is judged live in
+:mod:`~flexexo.reproduction.cases`, :mod:`~flexexo.reproduction.plausibility` and
+:mod:`~flexexo.reproduction.matrix`.
 """
 from __future__ import annotations
 
