@@ -125,3 +125,37 @@ def test_a_verdict_reports_the_sample_standard_deviation_of_the_seeds():
     assert (v.low, v.high) == (pytest.approx(0.61), pytest.approx(0.79))
     one = claims.judge(claims.claim("C1-STSMC-track"), _track_numbers([0.7]), "x")
     assert one.spread == 0.0
+
+
+def _flat_top_numbers(ist, st, st_ok=True):
+    """One seed whose Case 4 ISTSMC and STSMC runs have the flat tops ``ist``, ``st`` [s] (per
+    joint); STSMC lost at 3 s when not ``st_ok``."""
+    [n] = _track_numbers([1.0])
+    c4 = n.case4
+    ok = dict(rmse_deg=(1.0, 1.0), tracks=True, time_to_track_s=1.0, steady_error_deg=(1.0, 1.0))
+    stsmc = (N.Case4Run(ok=True, status="ok", t_end=20.0, flat_top_s=st, **ok) if st_ok
+             else N.Case4Run(ok=False, status="lost", t_end=3.0))
+    istsmc = N.Case4Run(ok=True, status="ok", t_end=20.0, flat_top_s=ist, **ok)
+    return [N.SeedNumbers(n.case1, n.case2, n.case3, N.Case4Numbers(c4.pid, stsmc, istsmc),
+                          n.sampling)]
+
+
+@pytest.mark.parametrize("ist, st, verdict", [
+    ((0.05, 0.02), (0.20, 0.10), "reproduced"),      # less dwell on both joints
+    ((0.20, 0.10), (0.05, 0.02), "not reproduced"),  # more on both
+    ((0.0, 0.0), (0.01, 0.0), "not testable"),       # STSMC's is one sample time: no flat top seen
+    ((0.0, 0.0), (_up(0.01), _up(0.01)), "reproduced"),  # just above it: seen, and ISTSMC has none
+])
+def test_the_flat_top_claim_needs_a_flat_top_and_less_of_it(ist, st, verdict):
+    """The paper's "ISTSMC handles this phenomenon better": judged only where STSMC shows a flat
+    top of more than one sample time, then as an ordering on both joints."""
+    v = claims.judge(claims.claim("C4-flat-top"), _flat_top_numbers(ist, st), "x")
+    assert v.verdict == verdict, v
+    if verdict == "not testable":
+        assert v.reason.startswith("premise failed: the platform shows a flat top")
+
+
+def test_the_flat_top_claim_with_a_lost_comparator_says_so():
+    """A lost STSMC run has no flat top; the premise lets the rule on lost runs say why."""
+    v = claims.judge(claims.claim("C4-flat-top"), _flat_top_numbers((0.0, 0.0), None, False), "x")
+    assert (v.verdict, v.measured) == ("not testable", "STSMC lost")

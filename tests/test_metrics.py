@@ -276,3 +276,75 @@ def test_steady_state_error_refuses_a_window_longer_than_the_record():
     assert metrics.steady_state_error(t, e, 2.0) == pytest.approx(10 / 21)  # the whole record
     with pytest.raises(ValueError, match=r"window: expected at most the record's length 2.0 s, got 3.0"):
         metrics.steady_state_error(t, e, 3.0)
+
+
+# --- flat tops -------------------------------------------------------------------------------
+
+_FT_W = 0.5                                   # rad/s: Case 4's sines reverse at π, 3π, … s
+_FT_T = np.arange(0.0, 4 * np.pi + 1.0, 0.01)  # [s], a top at π and a bottom at 3π
+
+
+def _dwell_of_sine(amplitude, band, w=_FT_W):
+    """Analytic time a sine of ``amplitude`` stays within ``band`` of its extreme [s]."""
+    return 2.0 * np.arccos(1.0 - band / amplitude) / w
+
+
+def test_a_joint_that_follows_its_reference_has_no_flat_top():
+    ref = 0.26 * np.sin(_FT_W * _FT_T)
+    times, excess = metrics.flat_tops(_FT_T, ref, ref, 0.26 * _FT_W * np.cos(_FT_W * _FT_T),
+                                      band=0.0026)
+    np.testing.assert_allclose(times, [np.pi, 3 * np.pi], atol=1e-6)
+    np.testing.assert_array_equal(excess, [0.0, 0.0])
+
+
+@pytest.mark.parametrize("lag", [0.1, 0.3, 0.6])
+def test_a_late_joint_has_no_flat_top(lag):
+    """A lag moves the extreme, not its dwell: within one sample of none (the window, 1 s
+    either side, still holds the late extreme)."""
+    ref = 0.26 * np.sin(_FT_W * _FT_T)
+    q = 0.26 * np.sin(_FT_W * (_FT_T - lag))
+    _, excess = metrics.flat_tops(_FT_T, q, ref, 0.26 * _FT_W * np.cos(_FT_W * _FT_T), band=0.0026)
+    assert np.all(np.abs(excess) <= 0.01 + 1e-12)
+
+
+def test_a_smaller_amplitude_dwells_as_the_analytic_sine_does():
+    """A joint at 80 % of the amplitude dwells, within the same band, 2·acos(1 − δ/A)/ω: the
+    measure is a dwell, and matches its closed form to a sample."""
+    A, band = 0.26, 0.0026
+    ref = A * np.sin(_FT_W * _FT_T)
+    q = 0.8 * ref
+    _, excess = metrics.flat_tops(_FT_T, q, ref, A * _FT_W * np.cos(_FT_W * _FT_T), band=band)
+    want = _dwell_of_sine(0.8 * A, band) - _dwell_of_sine(A, band)
+    np.testing.assert_allclose(excess, [want, want], atol=0.021)
+
+
+@pytest.mark.parametrize("plateau", [0.05, 0.2, 0.3])
+def test_a_plateau_at_the_extremes_is_measured_as_its_length(plateau):
+    """The joint stops for ``plateau`` seconds at each extreme (the top at π, the bottom at 3π)
+    and then goes on as the sine, late by as much: its excess dwell is the plateau, within
+    one sample time either way (the late bottom's stretch, from 3π + plateau − 0.28 s to
+    3π + 2·plateau + 0.28 s, the 1 % band's, stays inside
+    the window of ±1 s)."""
+    A, w = 0.26, _FT_W
+    ref = A * np.sin(w * _FT_T)
+    shifted = np.where(_FT_T < np.pi, _FT_T,
+                       np.where(_FT_T < np.pi + plateau, np.pi, _FT_T - plateau))
+    shifted = np.where(shifted < 3 * np.pi, shifted,
+                       np.where(_FT_T < 3 * np.pi + 2 * plateau, 3 * np.pi, _FT_T - 2 * plateau))
+    q = A * np.sin(w * shifted)
+    _, excess = metrics.flat_tops(_FT_T, q, ref, A * w * np.cos(w * _FT_T), band=0.0026)
+    np.testing.assert_allclose(excess, [plateau, plateau], atol=0.0101)
+
+
+@pytest.mark.parametrize("kw, name", [(dict(band=0.0), "band"), (dict(band=-1e-3), "band"),
+                                      (dict(band=1e-3, half_width=0.0), "half_width")])
+def test_flat_tops_refuses_bad_parameters(kw, name):
+    ref = np.sin(_FT_W * _FT_T)
+    with pytest.raises(ValueError, match=rf"^{name}: expected a positive number"):
+        metrics.flat_tops(_FT_T, ref, ref, np.cos(_FT_W * _FT_T), **kw)
+
+
+def test_flat_tops_refuses_signals_of_another_shape():
+    ref = np.sin(_FT_W * _FT_T)
+    with pytest.raises(ValueError, match=r"^angle: expected shape"):
+        metrics.flat_tops(_FT_T, ref[:-1], ref, np.cos(_FT_W * _FT_T), band=1e-3)

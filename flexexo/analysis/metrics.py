@@ -11,7 +11,7 @@ import numpy as np
 from flexexo import _validation as v
 
 __all__ = ["overshoot", "rise_time", "settling_time", "time_to_track", "steady_state_error",
-           "rmse", "max_abs", "reversal_errors", "recovery_time", "chattering_index",
+           "rmse", "max_abs", "reversal_errors", "flat_tops", "recovery_time", "chattering_index",
            "high_frequency_fraction"]
 
 
@@ -382,20 +382,116 @@ def reversal_errors(t, error, ref_velocity, half_width: float = 0.25):
     t, e = _series(t, error, "error")
     _, dr = _series(t, ref_velocity, "ref_velocity")
     hw = v.positive(half_width, "half_width")
+    times, _ = _reversals(t, dr)
+    errs = [np.max(np.abs(e[_near(t, tr, hw)])) for tr in times]
+    return times, np.array(errs)
+
+
+def _reversals(t, dr):
+    """Reversal instants of a velocity ``dr`` [s], and the sign it has after each (+1, −1)."""
     sign = np.sign(dr)
     moving = np.flatnonzero(sign)
     flips = np.flatnonzero(sign[moving[:-1]] != sign[moving[1:]])
     i, j = moving[flips], moving[flips + 1]  # the last sample before each reversal, the first after
     times = np.where(j == i + 1, t[i] - dr[i] * (t[j] - t[i]) / (dr[j] - dr[i]),
                      (t[i + 1] + t[j - 1]) / 2)
-    errs = []
-    for tr in times:
-        near = np.abs(t - tr) <= hw
-        if not near.any():
-            raise ValueError(f"half_width: expected a window holding at least one sample around "
-                             f"the reversal at {tr} s, got {hw}")
-        errs.append(np.max(np.abs(e[near])))
-    return times, np.array(errs)
+    return times, sign[j]
+
+
+def _near(t, tr, hw):
+    """The samples within ``hw`` [s] of the reversal at ``tr`` [s]; refuses an empty window."""
+    near = np.abs(t - tr) <= hw
+    if not near.any():
+        raise ValueError(f"half_width: expected a window holding at least one sample around "
+                         f"the reversal at {tr} s, got {hw}")
+    return near
+
+
+def _dwell(t, y, top: bool, band: float) -> float:
+    """How long [s] ``y`` stays within ``band`` of its extreme, around the extreme's sample.
+
+    The extreme is the largest sample (``top``) or the smallest; the stretch is the
+    unbroken run of samples within ``band`` of it that holds it, from its first to its last
+    sample.
+    """
+    k = int(np.argmax(y) if top else np.argmin(y))
+    inside = np.abs(y - y[k]) <= band
+    lo, hi = k, k
+    while lo > 0 and inside[lo - 1]:
+        lo -= 1
+    while hi < len(y) - 1 and inside[hi + 1]:
+        hi += 1
+    return float(t[hi] - t[lo])
+
+
+def flat_tops(t, angle, ref, ref_velocity, band: float, half_width: float = 1.0):
+    """The "flat top" at each reversal: how much longer the joint dwells at its extreme than
+    the reference does.
+
+    At a reversal of the reference (a sign change of ``q̇_r``, found as in
+    :func:`reversal_errors`) the reference passes an extreme (a maximum where
+    ``q̇_r`` turns negative, a minimum where it turns positive). Within
+    ``± half_width`` of the reversal, the *dwell* of a signal is the time it
+    stays within ``band`` of its own extreme there: the unbroken stretch of
+    samples, around the extreme's sample, whose distance from it is at most
+    ``band``. A joint that follows the reference, even late or with a smaller
+    amplitude, dwells about as long as it; one that stops at the extreme
+    before turning back (the plateau the paper calls a flat top, Section 4,
+    Case 4) dwells longer. The measure is the joint's dwell minus the
+    reference's, per reversal; a stretch that reaches the window's edge is
+    cut there.
+
+    Parameters
+    ----------
+    t : (N,) array_like
+        Sample times [s], strictly increasing, N >= 2.
+    angle, ref : (N,) array_like
+        The joint's angle ``q`` and its reference ``q_r`` [rad].
+    ref_velocity : (N,) array_like
+        The reference velocity ``q̇_r`` [rad/s].
+    band : float
+        Distance from the extreme that still counts as at it [rad], positive.
+    half_width : float
+        Half-width of the window around each reversal [s], positive.
+
+    Returns
+    -------
+    times : numpy.ndarray
+        Reversal instants [s], as :func:`reversal_errors` gives them.
+    excess : numpy.ndarray
+        The joint's dwell minus the reference's at each [s].
+
+    Raises
+    ------
+    ValueError
+        If ``band`` or ``half_width`` is not positive, a window holds no
+        sample, or the signals are not finite 1-D arrays of the shape of an
+        increasing ``t``.
+
+    Examples
+    --------
+    A joint that stops for 0.4 s at the top of a sine of 0.5 rad/s dwells
+    0.4 s longer than the sine:
+
+    >>> t = np.arange(0.0, 2 * np.pi, 0.01)
+    >>> ref = np.sin(0.5 * t)                    # its top at t = π
+    >>> q = np.where(t < np.pi, np.sin(0.5 * t), np.sin(0.5 * np.maximum(t - 0.4, np.pi)))
+    >>> _, excess = flat_tops(t, q, ref, 0.5 * np.cos(0.5 * t), band=1e-3)
+    >>> round(float(excess[0]), 2)
+    0.4
+    """
+    t, q = _series(t, angle, "angle")
+    _, r = _series(t, ref, "ref")
+    _, dr = _series(t, ref_velocity, "ref_velocity")
+    d = v.positive(band, "band")
+    hw = v.positive(half_width, "half_width")
+    times, after = _reversals(t, dr)
+    excess = []
+    for tr, s in zip(times, after):
+        near = _near(t, tr, hw)
+        top = bool(s < 0)  # the velocity turns negative after a maximum
+        excess.append(_dwell(t[near], q[near], top, d) - _dwell(t[near], r[near], top, d))
+    return times, np.array(excess)
 
 
 def recovery_time(t, error, t_disturbance: float, tol: float) -> float:

@@ -26,7 +26,7 @@ from flexexo.sim.simulation import simulate
 
 __all__ = ["CASES", "T_STEP", "T_FAULT", "T_SINE", "FAULT_TIME", "FAULT_GAIN", "CASE3_LAMBDAS",
            "TS_SWEEP", "STEADY", "RMSE_WINDOW", "SAMPLING_FROM", "CASE3_WINDOW", "REVERSAL_FROM",
-           "PEAK_BAND", "REVERSAL_WINDOW", "TRACKS_FRACTION", "run_case", "run_record",
+           "PEAK_BAND", "REVERSAL_WINDOW", "FLAT_TOP_BAND", "FLAT_TOP_WINDOW", "TRACKS_FRACTION", "run_case", "run_record",
            "case_numbers", "peak_near_reversal", "fault_perturbation", "MODEL_ERRORS",
            "cancellation_residuals"]
 
@@ -59,6 +59,14 @@ REVERSAL_FROM = 5.0
 PEAK_BAND = 1e-3
 #: How near a reversal the largest error must lie [s].
 REVERSAL_WINDOW = 0.5
+#: Case 4's "flat top" (:func:`flexexo.analysis.metrics.flat_tops`): a joint is "at" its extreme
+#: within this fraction of its amplitude (1 %: 0.15° on joint 1, 0.2° on joint 2, above one
+#: encoder count, 0.09°) ...
+FLAT_TOP_BAND = 0.01
+#: ... looked for within this time of each reversal after :data:`REVERSAL_FROM` [s] (the
+#: sines' reversals are 2π s apart; a joint that lags the reference by up to about half
+#: this still has its extreme inside).
+FLAT_TOP_WINDOW = 1.0
 
 #: Plausibility: a scenario "could produce the paper's kind of result" if ISTSMC tracks
 #: Case 4 with an RMS error below this fraction of each joint's amplitude.
@@ -310,11 +318,19 @@ def _case4_run(r, a: Assumptions) -> Case4Run:
         max_error_near_reversal=_undecided_as_nan(
             peak_near_reversal(r.t[after], r.error[after, 0], revt,
                                within=REVERSAL_WINDOW, band=PEAK_BAND)),
+        flat_top_s=tuple(_flat_top(r, j, after, amps[j]) for j in (0, 1)),
         peak_torque_Nm=tuple(float(np.max(np.abs(r.tau[:, j]))) for j in (0, 1)),
         peak_torque_net_Nm=tuple(float(np.max(np.abs(net[:, j]))) for j in (0, 1)),
         tracks=all(metrics.rmse(r.t[late], r.error[late, j]) < TRACKS_FRACTION * amps[j]
                    for j in (0, 1)),
         chattering_Nm_per_s=tuple(metrics.chattering_index(r.t, r.tau[:, j]) for j in (0, 1)))
+
+
+def _flat_top(r, j: int, after, amplitude: float) -> float:
+    """Joint ``j``'s mean excess dwell at the reversals in ``after`` [s]; NaN without any."""
+    _, excess = metrics.flat_tops(r.t[after], r.q[after, j], r.ref[after, j], r.ref[after, 2 + j],
+                                  band=FLAT_TOP_BAND * amplitude, half_width=FLAT_TOP_WINDOW)
+    return float(np.mean(excess)) if excess.size else math.nan
 
 
 def peak_near_reversal(t, error, reversals, within: float = REVERSAL_WINDOW,

@@ -149,6 +149,11 @@ MEASURES = {
     "c4_torque_ratio": lambda n: n.case4.istsmc.peak_torque_net_Nm[0] / n.case4.stsmc.peak_torque_net_Nm[0],
     "c4_vibration": lambda n: [(sum(n.case4.istsmc.chattering_Nm_per_s),
                                 sum(n.case4.stsmc.chattering_Nm_per_s))],
+    "c4_flat_top": lambda n: [(n.case4.istsmc.flat_top_s[j], n.case4.stsmc.flat_top_s[j])
+                              for j in (0, 1)],
+    # A run that did not finish has no flat top to show; the rules on lost runs judge it.
+    "c4_flat_top_seen": lambda n: (n.case4.stsmc.flat_top_s is None
+                                   or max(n.case4.stsmc.flat_top_s) > FLOORS["s"][0]),
     # Sampling sweep
     "sampling": lambda n: [(n.sampling.istsmc.growth, n.sampling.stsmc.growth)],
 }
@@ -156,6 +161,8 @@ MEASURES = {
 _S4 = "Section 4"
 _PID_STABLE = "the PID is stable under the reading (its Case 1 and 4 runs finish, its Case 2 run until the fault)"
 _REACHED = "the run reached the tracking band of its target"
+_FLAT_TOP_SEEN = ("the platform shows a flat top: STSMC's excess dwell at the reversals exceeds "
+                  "one sample time on a joint")
 #: Every claim of the paper that the reproduction judges, in the book's order.
 CLAIMS = (
     ClaimSpec("C1-PID-overshoot", "1", "PID overshoots the step by 11 %",
@@ -257,7 +264,12 @@ CLAIMS = (
               ("ISTSMC",), ("STSMC",), figure="case4-figure", tracking=True),
     ClaimSpec("C4-flat-top", "4", "ISTSMC handles the 'flat top' at the reversals better",
               "ISTSMC handles this phenomenon better than PID and STSMC", f"{_S4}, Case 4",
-              "none", figure="case4-figure"),
+              "order", None, "s", "c4_flat_top",
+              "flat top: how much longer q dwells within 1 % of the amplitude of its extreme "
+              "than q_r, within ±1 s of each reversal after 5 s, mean over the reversals, per "
+              "joint; against STSMC (the PID is judged by the premise of the claims about it)",
+              ("ISTSMC",), ("STSMC",), premise="c4_flat_top_seen", premise_text=_FLAT_TOP_SEEN,
+              figure="case4-figure", tracking=True),
     ClaimSpec("S-sampling", "sampling", "The nonsmooth term reduces the impact of the sampling time",
               "The nonsmooth term can reduce the impact of sampling time on the system",
               "Section 1, contribution 3", "order", None, "", "sampling",

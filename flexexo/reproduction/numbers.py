@@ -233,6 +233,11 @@ class Case4Run(RunStatus):
     max_error_near_reversal : bool, float or None
         Whether the largest ``|e1|`` lies near a reversal
         (:func:`flexexo.reproduction.cases.peak_near_reversal`); NaN where undecided.
+    flat_top_s : tuple of float or None
+        Mean "flat top" at the reversals after
+        :data:`flexexo.reproduction.cases.REVERSAL_FROM`: how much longer the
+        joint dwells at its extreme than the reference
+        (:func:`flexexo.analysis.metrics.flat_tops`) [s]; NaN without reversals.
     peak_torque_Nm : tuple of float or None
         Largest ``|τ|`` [N·m].
     peak_torque_net_Nm : tuple of float or None
@@ -251,13 +256,14 @@ class Case4Run(RunStatus):
     t_max_error_s: float | None = None
     reversal_times_s: tuple | None = None
     max_error_near_reversal: bool | float | None = None
+    flat_top_s: tuple | None = None
     peak_torque_Nm: tuple | None = None
     peak_torque_net_Nm: tuple | None = None
     tracks: bool | None = None
     chattering_Nm_per_s: tuple | None = None
 
     _SEQUENCES = ("rmse_deg", "steady_error_deg", "reversal_error_deg", "reversal_times_s",
-                  "peak_torque_Nm", "peak_torque_net_Nm", "chattering_Nm_per_s")
+                  "flat_top_s", "peak_torque_Nm", "peak_torque_net_Nm", "chattering_Nm_per_s")
 
 
 @dataclass(frozen=True, kw_only=True)

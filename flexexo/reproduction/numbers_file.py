@@ -18,7 +18,7 @@ __all__ = ["NUMBERS_SCHEMA", "SCHEMA_KEY", "numbers_to_json", "numbers_from_json
 
 #: Version of the layout of ``numbers.json``, kept under :data:`SCHEMA_KEY`; a change of a
 #: dataclass of :mod:`flexexo.reproduction.numbers` that changes the file changes it.
-NUMBERS_SCHEMA = "flexexo.case-numbers/1"
+NUMBERS_SCHEMA = "flexexo.case-numbers/2"
 #: The key of ``numbers.json`` that holds :data:`NUMBERS_SCHEMA` (no scenario has this key;
 #: ``scripts/compare_reproductions.py`` excepts it, as every key named so).
 SCHEMA_KEY = "version"
