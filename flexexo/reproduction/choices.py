@@ -106,6 +106,14 @@ CHOICES = (
            "samples within this fraction of the largest |e1| all count as the largest",
            "on a plateau, which sample is largest is a matter of rounding", "90bff99",
            "set after a change in the last bits of sine and cosine flipped a verdict"),
+    Choice(_R + "FLAT_TOP_BAND", cases.FLAT_TOP_BAND, "", "window",
+           "a joint is at its extreme within this fraction of its amplitude (the flat top)",
+           "1 % of the amplitude: above one encoder count on both joints, and a plateau a reader "
+           "of Figures 6a and 7a could see", "028750b"),
+    Choice(_R + "FLAT_TOP_WINDOW", cases.FLAT_TOP_WINDOW, "s", "window",
+           "how far from each reversal the joint's extreme (its flat top) is looked for",
+           "a second either side: the joints lag the sines by far less, and the next reversal "
+           "is 2π s away", "028750b"),
     Choice("flexexo.analysis.metrics.reversal_errors(half_width)", 0.25, "s", "window",
            "the window around each reversal in which the reversal error is read",
            "a quarter of a second either side of the reference's turning point", "1ab1703", ""),
