@@ -16,7 +16,7 @@ from flexexo.reproduction.rules import COMMON_RULES, RULES, VERDICT_LABELS, fmt
 from flexexo.reproduction.cases import CASES
 from flexexo.reproduction.scenarios import SCENARIOS, scenario
 
-__all__ = ["load_runs", "paper_marks", "case_figure", "paper_vs_measured_figure", "download_bundle"]
+__all__ = ["load_runs", "paper_marks", "measure_marks", "FIGURE_WIDTH", "case_figure", "paper_vs_measured_figure", "download_bundle"]
 
 
 def load_runs(out_dir, key: str, case: str) -> dict:
@@ -106,10 +106,56 @@ def paper_marks(case: str, joint: int = 1, step_deg: float | None = None) -> lis
     return []
 
 
-def case_figure(out_dir, case: str, keys, joint: int = 1, runs=None, marks=None):
-    """Figure: joint angle, error and torque of one case under several scenarios (seed 0).
+def measure_marks(case: str, key: str, joint: int = 1) -> list:
+    """The bands the verdicts measure with, as :func:`flexexo.sim.plots.plot_runs` takes them.
 
-    One column of three panels per scenario, in the paper's layout.
+    Parameters
+    ----------
+    case : {"case1", "case2", "case3", "case4"}
+    key : str
+        Scenario key (its tracking band and Case 1's step).
+    joint : {0, 1}
+
+    Returns
+    -------
+    list of (panel, axis, value, label)
+        Cases 1 and 4: the tracking band on the error panel (``Assumptions.track_band``
+        of the step or of the joint's amplitude in
+        :func:`flexexo.reproduction.scenarios.sine_reference`),
+        within which the time to track is counted; Case 3: the window of its measures,
+        :data:`flexexo.reproduction.cases.CASE3_WINDOW`. Case 2 has none (its
+        recovery band is each run's own).
+    """
+    from flexexo.reproduction.cases import CASE3_WINDOW
+    from flexexo.reproduction.scenarios import sine_reference
+
+    a = scenario(key).assumptions
+    if case in ("case1", "case4"):
+        sine = sine_reference()
+        amplitude = abs((sine.joint1, sine.joint2)[joint].amplitude)
+        size = a.step_deg if case == "case1" else math.degrees(amplitude)
+        band = a.track_band * size
+        what = "the step" if case == "case1" else "the amplitude"
+        size_text = f", ±{fmt(band)}°" if case == "case1" else ""  # Case 4's differs per joint
+        return [(1, "y-span", (-band, band),
+                 f"tracking band (±{a.track_band:.0%} of {what}{size_text})")]
+    if case == "case3":
+        return [("all", "t-span", CASE3_WINDOW,
+                 f"window of the measures ({CASE3_WINDOW[0]:g}–{CASE3_WINDOW[1]:g} s)")]
+    return []
+
+
+#: The width of a case figure [in]: it fills the text column, whose width it is scaled to.
+FIGURE_WIDTH = 7.5
+
+
+def case_figure(out_dir, case: str, key: str, joints=(1,), runs=None, marks=None,
+                torque_range: float | None = None):
+    """Figure: one case under one scenario (seed 0): angle, error and torque of each joint.
+
+    Three stacked panels per joint, in the paper's layout, a column per joint;
+    one legend below, for the runs (a run that stopped: when, and a cross where)
+    and the marks.
 
     Parameters
     ----------
@@ -117,46 +163,58 @@ def case_figure(out_dir, case: str, keys, joint: int = 1, runs=None, marks=None)
         Output folder of :func:`flexexo.reproduction.reproduce.run_all`, read with
         :func:`load_runs`.
     case : {"case1", "case2", "case3", "case4"}
-    keys : sequence of str
-        Scenario keys, one column each.
-    joint : {0, 1}
-        Joint index (0 for joint 1); joint 2 by default.
+    key : str
+        Scenario key.
+    joints : sequence of {0, 1}
+        Joint indices, one column each (0 for joint 1); joint 2 by default.
     runs : collection of str, optional
         Names of the runs to draw; all of the case's runs by default.
     marks : sequence, optional
-        Reference lines (see :func:`flexexo.sim.plots.plot_runs`); by default the paper's
-        values, :func:`paper_marks` (Case 1's step from the first column's scenario).
+        Reference lines and bands (see :func:`flexexo.sim.plots.plot_runs`), the same in
+        every column; by default the paper's values (:func:`paper_marks`, Case 1's step
+        from the scenario) and the verdicts' bands (:func:`measure_marks`), per joint.
+    torque_range : float, optional
+        The bound of the torque axes [N·m] where the runs have no torque limit;
+        by default the assumed drive's peak,
+        :data:`flexexo.reproduction.scenarios.TORQUE_LIMIT`.
 
     Returns
     -------
     matplotlib.figure.Figure
-        Panels of the angle [deg], the error [deg] and the torque [N·m]
-        (see :func:`flexexo.sim.plots.plot_runs`), 4.2 in wide per scenario.
+        :data:`FIGURE_WIDTH` wide; the angle and error axes within the joint range of
+        the loss criterion (±180°), the torque axes within ``torque_range`` or the
+        runs' own limit (:func:`flexexo.sim.plots.panel_ranges`).
     """
     import matplotlib.pyplot as plt
 
-    from flexexo.sim.plots import mark_handles, plot_runs
+    from flexexo.reproduction.scenarios import TORQUE_LIMIT
+    from flexexo.sim.plots import plot_runs
 
-    keys = list(keys)
-    if marks is None:
-        marks = paper_marks(case, joint, scenario(keys[0]).assumptions.step_deg)
-    fig, axes = plt.subplots(3, len(keys), figsize=(4.2 * len(keys), 6.5), sharex=True,
-                             squeeze=False)
-    for i, k in enumerate(keys):
-        rs = load_runs(out_dir, k, case)
-        if runs is not None:
-            rs = {n: r for n, r in rs.items() if n in runs}
-        plot_runs(list(rs.values()), list(rs), joint=joint,
-                  ax=axes[:, i], title=scenario(k).label, marks=marks, marks_in_legend=False)
-    handles, labels = mark_handles(marks)
-    if handles:  # the paper's values, once for every column, below the panels
-        fig.tight_layout(rect=(0, 0.06, 1, 1))
-        fig.legend(handles, labels, loc="lower center", ncol=len(handles), fontsize=8,
-                   frameon=False)
-    else:
-        fig.tight_layout()
+    joints = list(joints)
+    rs = load_runs(out_dir, key, case)
+    if runs is not None:
+        rs = {n: r for n, r in rs.items() if n in runs}
+    fig, axes = plt.subplots(3, len(joints), figsize=(FIGURE_WIDTH, 6.4 if len(joints) == 1 else 7.0),
+                             sharex=True, squeeze=False)
+    legend = None
+    for col, joint in enumerate(joints):
+        mk = (list(marks) if marks is not None else
+              paper_marks(case, joint, scenario(key).assumptions.step_deg) + measure_marks(case, key, joint))
+        plot_runs(list(rs.values()), list(rs), joint=joint, ax=axes[:, col], marks=mk,
+                  torque_range=TORQUE_LIMIT if torque_range is None else torque_range)
+        leg = axes[0, col].get_legend()
+        if legend is None:
+            legend = (list(leg.legend_handles), [t.get_text() for t in leg.get_texts()])
+        leg.remove()
+        if len(joints) > 1:
+            axes[0, col].set_title(f"joint {joint + 1}", fontsize=10)
+    fig.suptitle(scenario(key).label, fontsize=11)
+    rows = math.ceil(len(legend[0]) / 2)
+    bottom = (0.3 * rows + 0.15) / fig.get_figheight()  # the legend's rows, 0.3 in each
+    fig.tight_layout(rect=(0, bottom, 1, 1))
+    fig.legend(*legend, loc="upper center", bbox_to_anchor=(0.5, bottom), ncol=2, fontsize=9,
+               frameon=False)
     return fig
-
 
 
 def paper_vs_measured_figure(matrix, columns=("designed", "fast-surface")):
