@@ -18,7 +18,7 @@ from flexexo.reproduction.scenarios import SCENARIOS, scenario
 
 __all__ = ["EVIDENCE_PAGES", "COLOURS", "claims_table", "numbers_table", "scenarios_table",
            "rules_table", "plausibility_table", "candidates_table", "criteria_table", "legend",
-           "revised_cells", "matrix_html"]
+           "revised_cells", "matrix_html", "verdicts_table", "joint_numbers_table"]
 
 #: The book page that shows each case's evidence (the claims' ``figure`` labels are on it).
 EVIDENCE_PAGES = {"1": "notebooks/11_case1", "2": "notebooks/12_case2", "3": "notebooks/13_case3",
@@ -348,3 +348,95 @@ def matrix_html(matrix, kinds=("rung", "history"), root: str = "..", revised=())
     return "\n".join(out)
 
 
+
+
+def verdicts_table(matrix, case: str, keys) -> str:
+    """Markdown: the verdicts of one case's claims in a few columns, without the paper's words.
+
+    Parameters
+    ----------
+    matrix : flexexo.reproduction.matrix.Matrix
+    case : str
+        "1" … "4".
+    keys : sequence of str
+        Scenario keys (columns); keep them few, so that the table fits a page's text column.
+
+    Returns
+    -------
+    str
+        One row per claim, by its text; each cell the verdict's label
+        (:data:`flexexo.reproduction.rules.VERDICT_LABELS`) and what was measured; a
+        column that fails the plausibility check has "⚠" in its heading.
+    """
+    cols = [scenario(k) for k in keys]
+    head = ("| claim | " + " | ".join(md_cell(s.label) + ("" if matrix.is_plausible(s.key) else " ⚠")
+                                     for s in cols) + " |\n|---|" + "---|" * len(cols) + "\n")
+    rows = []
+    for c in CLAIMS:
+        if c.case != case:
+            continue
+        cells = [f"{_NICE[v.verdict]}<br>{md_cell(v.measured)}"
+                 for v in (matrix.verdicts[c.id][s.key] for s in cols)]
+        rows.append(f"| {md_cell(c.text)} | " + " | ".join(cells) + " |")
+    return head + "\n".join(rows)
+
+
+def joint_numbers_table(numbers: dict, case: str, keys, run_fields: dict, joint_fields: dict) -> str:
+    """Markdown: one case's numbers in two narrow tables, seed 0: how each run ended, then the
+    finished runs' numbers, one row per run and joint.
+
+    Parameters
+    ----------
+    numbers : dict
+        ``numbers[scenario key]`` is the list over seeds of
+        :class:`~flexexo.reproduction.numbers.SeedNumbers`.
+    case : str
+        One of ``flexexo.reproduction.cases.CASES``.
+    keys : sequence of str
+        Scenario keys.
+    run_fields : dict
+        ``{heading: (attribute, unit)}`` of numbers of the run as a whole, shown in the
+        first table beside "finished".
+    joint_fields : dict
+        ``{heading: (attribute, unit)}`` of (joint 1, joint 2) pairs, a joint a row in the
+        second table; the unit goes to the heading.
+
+    Returns
+    -------
+    str
+        The first table has a row per scenario and a column per run ("lost at t = … s" for a
+        run that stopped); the second only the runs that finished.
+
+    Raises
+    ------
+    ValueError
+        If ``case`` is not one of ``CASES``, or a field is not an attribute of its runs.
+    """
+    if case not in CASES:
+        raise ValueError(f"case: expected one of {list(CASES)}, got {case!r}")
+    names = list(numbers[keys[0]][0].case(case).runs())
+    first = ["| scenario | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+    head = ("| run | joint | " + " | ".join(f"{h} [{u}]" if u else h for h, (_, u) in joint_fields.items())
+            + " |")
+    second = [head, "|---|---|" + "---|" * len(joint_fields)]
+    for k in keys:
+        cells = []
+        for run, d in numbers[k][0].case(case).runs().items():
+            bad = [f for f, _ in (*run_fields.values(), *joint_fields.values()) if not hasattr(d, f)]
+            if bad:
+                raise ValueError(f"run_fields, joint_fields: expected attributes of {type(d).__name__}, "
+                                 f"got {bad}")
+            if not d.ok:
+                cells.append(f"{d.status} at t = {fmt(d.t_end, 3)} s")
+                continue
+            cells.append("finished; " + "; ".join(f"{h} {fmt(getattr(d, f), 3, u)}"
+                                                   for h, (f, u) in run_fields.items()))
+            for j in (0, 1):
+                who = f"{md_cell(run)} ({md_cell(scenario(k).label)})" if j == 0 else ""
+                second.append(f"| {who} | {j + 1} | "
+                              + " | ".join(fmt(getattr(d, f)[j], 3) for f, _ in joint_fields.values()) + " |")
+        first.append(f"| {md_cell(scenario(k).label)} | " + " | ".join(cells) + " |")
+    out = "\n".join(first)
+    if len(second) > 2:
+        out += "\n\nThe runs that finished, a joint a row:\n\n" + "\n".join(second)
+    return out
