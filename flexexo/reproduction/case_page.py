@@ -1,35 +1,66 @@
-"""A case's chapter of the book: its figures, downloads, numbers and verdicts, by one object.
+"""A case's chapter of the book: its claims, conclusion, figures, downloads and numbers, by one object.
 
 Each case chapter (``notebooks/11_case1`` … ``14_case4``) is its prose and a
-few calls on :func:`case_page`'s :class:`CasePage`: :meth:`CasePage.figures`
-glues the chapter's figures under the names its prose shows, and
+few calls on :func:`case_page`'s :class:`CasePage`: :meth:`CasePage.summary`
+shows the claims on the base rung, why each verdict, and a conclusion written
+from them (:mod:`flexexo.reproduction.case_summary`); :meth:`CasePage.figures`
+glues the chapter's figures, one per scenario, and the texts its captions use;
 :meth:`CasePage.downloads`, :meth:`CasePage.numbers_table` and
-:meth:`CasePage.verdicts` display the rest. What each chapter shows, its
-columns and its numbers, is :data:`CASE_PAGES`; the reproduction is the
-book's (:func:`flexexo.reproduction.reproduce.book_reproduction`).
+:meth:`CasePage.verdicts` display the rest. What each chapter shows is
+:data:`CASE_PAGES`; the reproduction is the book's
+(:func:`flexexo.reproduction.reproduce.book_reproduction`). The download bundle
+is written under the book's ``_build`` (:data:`DOWNLOADS`), never beside the
+chapter: running a chapter writes nothing under the repository's tracked folders.
 """
 from __future__ import annotations
 
+import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from flexexo.paper import TABLE2
-from flexexo.reproduction.cases import FAULT_TIME, fault_perturbation
+from flexexo.reproduction.case_summary import claim_rows, claim_table, conclusion, legend
+from flexexo.reproduction.cases import CASE3_LAMBDAS, CASE3_WINDOW, FAULT_TIME, fault_perturbation
 from flexexo.reproduction.claims import claim
 from flexexo.reproduction.figures import case_figure, download_bundle, load_runs
 from flexexo.reproduction.matrix import md_cell
-from flexexo.reproduction.reproduce import book_reproduction, load_or_run
+from flexexo.reproduction.reproduce import BOOK_REPRODUCTION, book_reproduction, load_or_run
 from flexexo.reproduction.rules import fmt
-from flexexo.reproduction.scenarios import AS_DESIGNED, LADDER, scenario
-from flexexo.reproduction.tables import claims_table, numbers_table
+from flexexo.reproduction.scenarios import AS_DESIGNED, LADDER, TORQUE_LIMIT, scenario
+from flexexo.reproduction.tables import joint_numbers_table, numbers_table, verdicts_table
+from flexexo.sim.loss import DEFAULT_LOSS
 
-__all__ = ["PageSpec", "CASE_PAGES", "CasePage", "case_page", "lambda_table", "fault_budget",
-           "DOWNLOADS"]
+__all__ = ["FigureSpec", "PageSpec", "CASE_PAGES", "CasePage", "case_page", "lambda_table",
+           "fault_budget", "caption_texts", "DOWNLOADS"]
 
-#: The folder, beside the chapter, that its download bundle is written to.
-DOWNLOADS = "downloads"
+#: Where the download bundles are written, relative to the book's root: beside the
+#: reproduction, under ``_build``, which is not tracked.
+DOWNLOADS = BOOK_REPRODUCTION.parent / "downloads"
+
+
+@dataclass(frozen=True)
+class FigureSpec:
+    """One figure of a case's chapter.
+
+    Attributes
+    ----------
+    glue : str
+        The name it is glued under (the chapter's ``{glue:figure}``).
+    key : str
+        Its scenario's key (seed 0).
+    joints : tuple of int
+        Joint indices, a column each (0 for joint 1).
+    png : str
+        Its file name in the download bundle.
+    """
+
+    glue: str
+    key: str
+    joints: tuple = (1,)
+    png: str = ""
 
 
 @dataclass(frozen=True)
@@ -42,56 +73,93 @@ class PageSpec:
         ``"case1"`` … ``"case4"``.
     claims : str
         The claims' ``case`` ("1" … "4") whose verdicts the chapter shows.
-    figure_keys : tuple of str
-        Scenario keys of the figure's columns (seed 0).
-    figures : tuple of (str, int, str)
-        Per figure, ``(glue name, joint index, PNG file name in the bundle)``.
+    figures : tuple of FigureSpec
+        Its figures, one per scenario, in the order of the page.
     number_keys : tuple of str
         Scenario keys of the numbers table beyond the ladder's rungs.
     fields : tuple of (str, str, str)
         The numbers table's columns, ``(heading, attribute of the case's run
         entry, unit)``; empty for Case 3, whose table is :func:`lambda_table`.
     verdict_keys : tuple of str
-        Scenario keys of the verdict table beyond the ladder's rungs.
+        Scenario keys of the second verdict table (the case's readings), beyond the ladder's.
+    joint_fields : tuple of (str, str, str)
+        Columns shown per joint, one row a joint (Case 4), as ``fields``.
     """
 
     case: str
     claims: str
-    figure_keys: tuple
     figures: tuple
     number_keys: tuple = ()
     fields: tuple = ()
     verdict_keys: tuple = ()
+    joint_fields: tuple = ()
+
+    @property
+    def figure_keys(self) -> tuple:
+        """The scenario keys of the figures (and of the download bundle), each once."""
+        return tuple(dict.fromkeys(f.key for f in self.figures))
+
+    @property
+    def glue_names(self) -> tuple:
+        """Every name :meth:`CasePage.figures` glues: the figures' and the captions' texts."""
+        return tuple(f.glue for f in self.figures) + tuple(caption_texts(self.case))
+
+
+def _figs(case: str, keys, joints=(1,)) -> tuple:
+    return tuple(FigureSpec(f"{case}_{k.replace('-', '_')}", k, joints, f"{case}_{k}.png") for k in keys)
 
 
 #: Each case chapter's content.
 CASE_PAGES = {
-    "case1": PageSpec("case1", "1", ("designed", "friction", "parametric"),
-                      (("case1_fig", 1, "case1_joint2.png"),), ("c1-step10", "c1-smooth"),
+    "case1": PageSpec("case1", "1", _figs("case1", ("designed", "friction", "parametric")),
+                      ("c1-step10", "c1-smooth"),
                       (("overshoot", "overshoot_pct", "%"), ("time to track", "time_to_track_s", "s")),
                       ("c1-step10", "c1-smooth", "first-baseline")),
-    "case2": PageSpec("case2", "2", ("designed", "c2-additive", "friction"),
-                      (("case2_fig", 1, "case2_joint2.png"),), ("c2-additive", "c2-step"),
+    "case2": PageSpec("case2", "2", _figs("case2", ("designed", "c2-additive", "friction")),
+                      ("c2-additive", "c2-step"),
                       (("stable before the fault", "stable_before_fault", ""),
                        ("recovery band", "band_deg", "°"), ("recovery", "recovery_s", "s")),
                       ("c2-additive", "c2-step", "first-baseline")),
-    "case3": PageSpec("case3", "3", ("designed", "sensing", "parametric"),
-                      (("case3_fig", 1, "case3_joint2.png"),), ("c3-step",), (),
-                      ("c3-step", "first-baseline")),
-    "case4": PageSpec("case4", "4", ("designed", "sensing", "parametric"),
-                      (("case4_fig1", 0, "case4_joint1.png"), ("case4_fig2", 1, "case4_joint2.png")),
-                      (), (("time to track", "time_to_track_s", "s"),
-                           ("RMS error (j1, j2)", "rmse_deg", "°"),
-                           ("steady error (j1, j2)", "steady_error_deg", "°"),
-                           ("reversal error (j1, j2)", "reversal_error_deg", "°"),
-                           ("peak torque (j1, j2)", "peak_torque_Nm", "N·m"),
-                           ("chattering (j1, j2)", "chattering_Nm_per_s", "N·m/s")),
-                      ("first-baseline",)),
+    "case3": PageSpec("case3", "3", _figs("case3", ("designed", "sensing", "parametric")),
+                      ("c3-step",), (), ("c3-step", "first-baseline")),
+    "case4": PageSpec("case4", "4", _figs("case4", ("designed", "sensing", "parametric"), (0, 1)),
+                      (), (("time to track", "time_to_track_s", "s"),),
+                      ("first-baseline",),
+                      (("RMS error", "rmse_deg", "°"), ("steady error", "steady_error_deg", "°"),
+                       ("reversal error", "reversal_error_deg", "°"),
+                       ("peak torque", "peak_torque_Nm", "N·m"),
+                       ("chattering", "chattering_Nm_per_s", "N·m/s"))),
 }
 
 
+def caption_texts(case: str) -> dict:
+    """The texts a case chapter's captions and prose glue, computed from the constants.
+
+    Parameters
+    ----------
+    case : str
+        ``"case1"`` … ``"case4"``.
+
+    Returns
+    -------
+    dict
+        ``joint_range``: the loss criterion's joint range, the angle and error axes'
+        bound (``"±180°"``); ``torque_range``: the torque axes' bound, the assumed drive's
+        peak (``"±30 N·m"``); for Case 3 also ``c3_window``, the window of its measures
+        (:data:`flexexo.reproduction.cases.CASE3_WINDOW`, ``"5–20 s"``), and ``c3_lambdas``,
+        the values of λ in the order its table gives them
+        (:data:`flexexo.reproduction.cases.CASE3_LAMBDAS`).
+    """
+    out = {"joint_range": f"±{math.degrees(DEFAULT_LOSS.joint_range):.0f}°",
+           "torque_range": f"±{TORQUE_LIMIT:g} N·m"}
+    if case == "case3":
+        out["c3_window"] = f"{CASE3_WINDOW[0]:g}–{CASE3_WINDOW[1]:g} s"
+        out["c3_lambdas"] = ", ".join(f"{x:g}".replace("-", "−") for x in CASE3_LAMBDAS)
+    return out
+
+
 def lambda_table(numbers: dict, keys) -> str:
-    """Markdown: Case 3's chattering and RMS error per λ, one row per scenario (seed 0).
+    """Markdown: Case 3's chattering and RMS error, one row per scenario and λ (seed 0).
 
     Parameters
     ----------
@@ -103,16 +171,22 @@ def lambda_table(numbers: dict, keys) -> str:
     Returns
     -------
     str
-        Per scenario, the chattering [N·m/s] and the RMS of e2 [°] for each λ
-        of :data:`flexexo.reproduction.cases.CASE3_LAMBDAS`, in order.
+        Per scenario and λ of :data:`flexexo.reproduction.cases.CASE3_LAMBDAS`, in order,
+        the chattering [N·m/s] and the RMS of e2 [°] over
+        :data:`flexexo.reproduction.cases.CASE3_WINDOW`; a scenario where no λ has them (its
+        runs stopped before the window) has one row, saying how and when the first stopped.
     """
     rows = []
     for k in keys:
         n = numbers[k][0].case3
-        rows.append(f"| {md_cell(scenario(k).label)} | "
-                    + ", ".join(fmt(x) for x in n.chattering_Nm_per_s) + " | "
-                    + ", ".join(fmt(x) for x in n.rmse_deg) + " |")
-    return "| scenario | chattering [N·m/s] | RMS of e2 [°] |\n|---|---|---|\n" + "\n".join(rows)
+        label = md_cell(scenario(k).label)
+        if all(math.isnan(x) for x in n.rmse_deg):
+            st = n.istsmc
+            rows.append(f"| {label} | every λ | {st.status} at t = {fmt(st.t_end, 3)} s (the first) | — |")
+            continue
+        for i, (lam, ch, e) in enumerate(zip(n.lambdas, n.chattering_Nm_per_s, n.rmse_deg)):
+            rows.append(f"| {label if i == 0 else ''} | {lam:g} | {fmt(ch)} | {fmt(e)} |")
+    return "| scenario | λ | chattering [N·m/s] | RMS of e2 [°] |\n|---|---|---|---|\n" + "\n".join(rows)
 
 
 def _span(lo: float, hi: float) -> str:
@@ -174,7 +248,8 @@ def fault_budget(out_dir) -> tuple:
 
 
 class CasePage:
-    """One case's chapter: figures, downloads, numbers and verdicts from the book's reproduction.
+    """One case's chapter: claims, conclusion, figures, downloads and numbers from the book's
+    reproduction.
 
     Parameters
     ----------
@@ -185,6 +260,9 @@ class CasePage:
         (:func:`flexexo.reproduction.reproduce.book_reproduction`), run
         there first if it is missing or stale
         (:func:`flexexo.reproduction.reproduce.load_or_run`).
+    downloads : path-like, optional
+        The folder the download bundle is written to; by default :data:`DOWNLOADS`
+        under the book's root (the folder of ``_toc.yml`` from the current one up).
 
     Attributes
     ----------
@@ -201,12 +279,13 @@ class CasePage:
         If ``case`` is not a key of :data:`CASE_PAGES`.
     """
 
-    def __init__(self, case: str, out_dir=None):
+    def __init__(self, case: str, out_dir=None, downloads=None):
         if case not in CASE_PAGES:
             raise ValueError(f"case: expected one of {list(CASE_PAGES)}, got {case!r}")
         self.spec = CASE_PAGES[case]
         self.out_dir = Path(book_reproduction() if out_dir is None else out_dir)
         self.matrix, self.numbers = load_or_run(self.out_dir)
+        self._downloads = None if downloads is None else Path(downloads)
         self._bundle = None
 
     @property
@@ -214,24 +293,47 @@ class CasePage:
         """The ladder's scenario keys, in order."""
         return [s.key for s in LADDER]
 
+    @property
+    def downloads_folder(self) -> Path:
+        """Where the bundle goes: the ``downloads`` given, else :data:`DOWNLOADS` under the book's root."""
+        if self._downloads is not None:
+            return self._downloads
+        return book_reproduction().parent.parent / DOWNLOADS
+
+    def summary_markdown(self) -> str:
+        """The chapter's first lines: the claims on the base rung, the conclusion, the legend.
+
+        Returns
+        -------
+        str
+            Markdown: :func:`flexexo.reproduction.case_summary.claim_table` of the case's
+            claims, :func:`~flexexo.reproduction.case_summary.conclusion`, and the
+            :func:`~flexexo.reproduction.case_summary.legend` of every table of the chapter.
+        """
+        table = claim_table(claim_rows(self.matrix, self.numbers, self.spec.claims))
+        tables = [table, self.numbers_markdown(), self.verdicts_markdown()]
+        return (f"{table}\n\n{legend(tables)}\n\n**Conclusion.** "
+                f"{conclusion(self.matrix, self.numbers, self.spec.claims)}")
+
     def make_figures(self) -> dict:
         """The chapter's figures, by glue name, and its download bundle (``self.bundle``).
 
         Returns
         -------
         dict
-            ``{glue name: matplotlib Figure}``; the bundle, ``<case>.zip`` in
-            :data:`DOWNLOADS`, holds the runs shown and these figures as PNG.
+            ``{glue name: matplotlib Figure}``, one per :class:`FigureSpec`; the bundle,
+            ``<case>.zip`` in :attr:`downloads_folder`, holds the runs shown and these
+            figures as PNG.
         """
         s = self.spec
-        figs = {glue: case_figure(self.out_dir, s.case, list(s.figure_keys), joint=joint)
-                for glue, joint, _ in s.figures}
-        self._bundle = download_bundle(self.out_dir, s.case, list(s.figure_keys), DOWNLOADS,
-                                       {png: figs[glue] for glue, _, png in s.figures})
+        figs = {f.glue: case_figure(self.out_dir, s.case, f.key, joints=f.joints) for f in s.figures}
+        self._bundle = download_bundle(self.out_dir, s.case, list(s.figure_keys), self.downloads_folder,
+                                       {f.png: figs[f.glue] for f in s.figures})
         return figs
 
     def figures(self) -> None:
-        """Glue the chapter's figures under their names (:data:`CASE_PAGES`) and write its bundle.
+        """Glue the chapter's figures under their names (:data:`CASE_PAGES`), and the texts of
+        their captions (:func:`caption_texts`); write its bundle.
 
         The figures are also displayed, so that the notebook shows them when it is run in
         Jupyter; the book shows each once, where its text places it, because the chapter's
@@ -243,6 +345,8 @@ class CasePage:
         for name, fig in self.make_figures().items():
             glue(name, fig, display=True)
             plt.close(fig)
+        for name, text in caption_texts(self.spec.case).items():
+            glue(name, text, display=False)
 
     @property
     def bundle(self) -> Path:
@@ -260,11 +364,18 @@ class CasePage:
         Returns
         -------
         str
-            Markdown with a MyST ``{download}`` role to the bundle.
+            Markdown with a MyST ``{download}`` role to the bundle: from the book's root
+            (``/_build/downloads/…``) where the bundle lies under it, else relative to the
+            current folder.
         """
-        name = self.bundle.name
+        bundle = self.bundle.resolve()
+        try:
+            root = book_reproduction().parent.parent
+            target = "/" + bundle.relative_to(root).as_posix()
+        except (FileNotFoundError, ValueError):
+            target = Path(os.path.relpath(bundle, Path.cwd())).as_posix()
         return (f"Download the runs shown (NPZ and CSV, one folder per scenario) and the "
-                f"figures: {{download}}`{name} <{DOWNLOADS}/{name}>`.")
+                f"figures: {{download}}`{bundle.name} <{target}>`.")
 
     def numbers_markdown(self) -> str:
         """The chapter's table of measured numbers (seed 0).
@@ -272,24 +383,35 @@ class CasePage:
         Returns
         -------
         str
-            Markdown: :func:`flexexo.reproduction.tables.numbers_table` of the
-            spec's fields, or for Case 3 :func:`lambda_table`.
+            Markdown: :func:`flexexo.reproduction.tables.numbers_table` of the spec's
+            fields, for Case 4 :func:`flexexo.reproduction.tables.joint_numbers_table`
+            (one row per run and joint), for Case 3 :func:`lambda_table`.
         """
         keys = self.rungs + list(self.spec.number_keys)
+        fields = {head: (attr, unit) for head, attr, unit in self.spec.fields}
+        if self.spec.joint_fields:
+            return joint_numbers_table(self.numbers, self.spec.case, keys, fields,
+                                       {h: (a, u) for h, a, u in self.spec.joint_fields})
         if not self.spec.fields:
             return lambda_table(self.numbers, keys)
-        return numbers_table(self.numbers, self.spec.case, keys,
-                             {head: (attr, unit) for head, attr, unit in self.spec.fields})
+        return numbers_table(self.numbers, self.spec.case, keys, fields)
 
     def verdicts_markdown(self) -> str:
-        """The chapter's verdict table.
+        """The chapter's verdict tables: on the ladder's rungs, then under the case's readings.
 
         Returns
         -------
         str
-            Markdown: :func:`flexexo.reproduction.tables.claims_table` of the case's claims.
+            Markdown: two :func:`flexexo.reproduction.tables.verdicts_table`, each few
+            enough columns to fit the text column.
         """
-        return claims_table(self.matrix, self.spec.claims, self.rungs + list(self.spec.verdict_keys))
+        ladder = verdicts_table(self.matrix, self.spec.claims, self.rungs)
+        other = verdicts_table(self.matrix, self.spec.claims, self.spec.verdict_keys)
+        return f"On the ladder's rungs:\n\n{ladder}\n\nUnder the case's readings:\n\n{other}"
+
+    def summary(self) -> None:
+        """Display :meth:`summary_markdown`."""
+        _show(self.summary_markdown())
 
     def downloads(self) -> None:
         """Display :meth:`downloads_markdown`."""
@@ -327,7 +449,7 @@ def _show(markdown: str) -> None:
     display(Markdown(markdown))
 
 
-def case_page(case: str, out_dir=None) -> CasePage:
+def case_page(case: str, out_dir=None, downloads=None) -> CasePage:
     """The chapter of one case (:class:`CasePage`), from the book's reproduction by default.
 
     Parameters
@@ -337,9 +459,12 @@ def case_page(case: str, out_dir=None) -> CasePage:
     out_dir : path-like, optional
         The reproduction's folder; by default
         :func:`flexexo.reproduction.reproduce.book_reproduction`.
+    downloads : path-like, optional
+        Where the download bundle is written; by default :data:`DOWNLOADS` under the
+        book's root.
 
     Returns
     -------
     CasePage
     """
-    return CasePage(case, out_dir)
+    return CasePage(case, out_dir, downloads)
