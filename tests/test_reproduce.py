@@ -672,5 +672,5 @@ def test_the_case_pages_glue_every_name_their_prose_uses(reproduction):
         cells = json.loads((ROOT / "notebooks" / f"{nb}.ipynb").read_text())["cells"]
         prose = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "markdown")
         used = set(re.findall(r"\{glue:figure\}\s+(\w+)", prose) + re.findall(r"\{glue(?::\w+)?\}`(\w+)", prose))
-        made = {g for g, _, _ in case_page.CASE_PAGES[case].figures} | (set(glued) if case == "case2" else set())
+        made = set(case_page.CASE_PAGES[case].glue_names) | (set(glued) if case == "case2" else set())
         assert used == made, (nb, sorted(used ^ made))
