@@ -51,7 +51,7 @@ class RunFate:
     first, last : float
         The earliest and latest stop of those that stopped [s]; NaN if none did.
     causes : tuple of str
-        What stopped them, in words, each once (:func:`_cause`).
+        What stopped them, in words, each once (from the loss criterion's reason in each message).
     """
 
     case: str
