@@ -127,6 +127,7 @@ CASE_PAGES = {
                       ("first-baseline",),
                       (("RMS error", "rmse_deg", "°"), ("steady error", "steady_error_deg", "°"),
                        ("reversal error", "reversal_error_deg", "°"),
+                       ("flat top", "flat_top_s", "s"),
                        ("peak torque", "peak_torque_Nm", "N·m"),
                        ("chattering", "chattering_Nm_per_s", "N·m/s"))),
 }
