@@ -70,7 +70,9 @@ def test_the_claim_rule_that_decided_is_the_one_the_matrix_applied(reproduction)
                 assert v.agree is not None, (c.id, key)
             else:
                 assert rule == "abstract" and v.verdict == "see row"
-    assert {"premise", "subject", "comparator", "rule", "none"} <= seen
+    # every kind of decision the book's claims reach is met; "none" only while a claim has no rule
+    assert {"premise", "subject", "comparator", "rule"} <= seen
+    assert ("none" in seen) == any(c.rule == "none" for c in CLAIMS if c.rests_on is None)
 
 
 def test_a_lost_subject_says_when_and_why_in_the_table(reproduction):
