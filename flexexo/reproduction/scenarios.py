@@ -54,7 +54,7 @@ from flexexo.sim.disturbances import Friction
 from flexexo.sim.closed_loop import rest_state
 
 __all__ = ["Assumptions", "Scenario", "LADDER", "READINGS", "SENSITIVITY", "FIRST_BASELINE",
-           "SCENARIOS", "AS_DESIGNED", "AS_PRINTED", "BASE_CANDIDATES", "SENSING_AS_REVISED",
+           "SCENARIOS", "AS_DESIGNED", "GAIN_CONTROLLERS", "AS_PRINTED", "BASE_CANDIDATES", "SENSING_AS_REVISED",
            "FRICTION_AS_REVISED", "scenario", "sine_reference", "step_reference",
            "JOINT_COUNTS", "MOTOR_COUNTS", "TORQUE_LIMIT", "PLATFORM_FRICTION",
            "PARAMETRIC_ERROR", "RATE_CANDIDATES", "SENSING_RATE", "N_SEEDS", "START_TOLERANCE"]
@@ -112,6 +112,37 @@ RATE_CANDIDATES = {
 }
 #: The key of :data:`RATE_CANDIDATES` that the sensing rung uses.
 SENSING_RATE = "Levant, order 2"
+
+
+#: The settings that :attr:`Assumptions.gains` may replace, per controller: the gains the
+#: controllers' ``.paper`` factories take from Table 2 (the PID's per joint, the surface's
+#: ``c`` as its three gains).
+GAIN_CONTROLLERS = {"pid": ("kp", "ki", "kd"), "stsmc": ("c", "k1", "k2"),
+                    "istsmc": ("c", "k1", "k2", "lam")}
+
+
+def _check_gains(gains) -> None:
+    """Refuse an :attr:`Assumptions.gains` that is not a tuple of distinct known triples."""
+    if not isinstance(gains, tuple):
+        raise ValueError(f"gains: expected a tuple of (controller, setting, value), got "
+                         f"{type(gains).__name__} {gains!r}")
+    seen = set()
+    for i, entry in enumerate(gains):
+        if not (isinstance(entry, tuple) and len(entry) == 3):
+            raise ValueError(f"gains[{i}]: expected a (controller, setting, value) tuple, got "
+                             f"{entry!r}")
+        ctrl, name, value = entry
+        if ctrl not in GAIN_CONTROLLERS or name not in GAIN_CONTROLLERS[ctrl]:
+            raise ValueError(f"gains[{i}]: expected a controller and setting of "
+                             f"{GAIN_CONTROLLERS}, got {ctrl!r}, {name!r}")
+        numbers = value if isinstance(value, tuple) else (value,)
+        if not numbers or any(isinstance(x, bool) or not isinstance(x, (int, float))
+                              or not math.isfinite(x) for x in numbers):
+            raise ValueError(f"gains[{i}]: expected a finite number or a tuple of them for "
+                             f"{ctrl}.{name}, got {value!r}")
+        if (ctrl, name) in seen:
+            raise ValueError(f"gains[{i}]: {ctrl}.{name} is given twice")
+        seen.add((ctrl, name))
 
 
 @dataclass(frozen=True)
@@ -172,6 +203,16 @@ class Assumptions:
         ``"rk4"`` with friction reruns the 80 classical steps that were the
         default before the eighth-order steps replaced them (see the
         assumptions chapter).
+    gains : tuple of (controller, setting, value)
+        Settings that replace Table 2's on the controllers that :meth:`pid`,
+        :meth:`stsmc` and :meth:`istsmc` build: each ``controller`` one of
+        :data:`GAIN_CONTROLLERS`, each ``setting`` an argument of its
+        ``replace`` (``"kp"``, ``"ki"``, ``"kd"`` per joint for the PID;
+        ``"c"``, ``"k1"``, ``"k2"`` and, for ISTSMC, ``"lam"``), applied after
+        the ``.paper`` factory in the units of the controller's docstring.
+        Empty (every scenario of this module): Table 2's gains. Written by
+        :mod:`flexexo.studies.tuning`; Case 3's λ and the sampling sweep's
+        ``Ts`` still override what they vary.
     """
 
     plant_links: str = "point_mass"
@@ -194,6 +235,8 @@ class Assumptions:
     discretization: str = "euler"
     integrator: str | None = None
     start_tolerance: float = 0.0
+    # -- tuned gains (flexexo.studies.tuning): empty keeps Table 2's, bit for bit -------
+    gains: tuple = ()
 
     def __post_init__(self):
         if (isinstance(self.start_tolerance, bool) or not isinstance(self.start_tolerance, (int, float))
@@ -203,6 +246,12 @@ class Assumptions:
         if self.integrator is not None and self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator: expected None or one of {list(INTEGRATORS)}, "
                              f"got {self.integrator!r}")
+        _check_gains(self.gains)
+
+    def _tuned(self, ctrl, kind: str, lam: float | None = None):
+        """``ctrl`` with the settings of ``gains`` for ``kind``; an explicit ``lam`` wins."""
+        changes = {k: v for c, k, v in self.gains if c == kind and not (k == "lam" and lam is not None)}
+        return ctrl.replace(**changes) if changes else ctrl
 
     def plant(self) -> Params:
         """The simulated arm's parameters.
@@ -235,9 +284,9 @@ class Assumptions:
         -------
         PID
             :meth:`flexexo.control.pid.PID.paper` with sample time ``Ts``
-            [s] and gains read in ``pid_units``.
+            [s] and gains read in ``pid_units``, then those of ``gains``.
         """
-        return PID.paper(Ts=self.Ts, units=self.pid_units)
+        return self._tuned(PID.paper(Ts=self.Ts, units=self.pid_units), "pid")
 
     def stsmc(self) -> STSMC:
         """Table 2's STSMC under these assumptions.
@@ -247,10 +296,10 @@ class Assumptions:
         STSMC
             :meth:`flexexo.control.supertwisting.STSMC.paper` on :meth:`model`, with
             sample time ``Ts`` [s], the ``surface`` reading of the surface
-            gains and ``discretization``.
+            gains and ``discretization``, then the gains of ``gains``.
         """
-        return STSMC.paper(self.model(), Ts=self.Ts, surface=self.surface,
-                           discretization=self.discretization)
+        return self._tuned(STSMC.paper(self.model(), Ts=self.Ts, surface=self.surface,
+                                       discretization=self.discretization), "stsmc")
 
     def istsmc(self, lam: float | None = None) -> ISTSMC:
         """Table 2's ISTSMC under these assumptions.
@@ -258,17 +307,18 @@ class Assumptions:
         Parameters
         ----------
         lam : float, optional
-            λ in [−1/2, 0); Table 2's −0.3 if None (Case 3 varies it).
+            λ in [−1/2, 0); if None, that of ``gains`` or else Table 2's −0.3
+            (Case 3 varies it).
 
         Returns
         -------
         ISTSMC
             :meth:`flexexo.control.supertwisting.ISTSMC.paper` on :meth:`model`, with
             sample time ``Ts`` [s], the ``surface`` reading of the surface
-            gains and ``discretization``.
+            gains and ``discretization``, then the gains of ``gains``.
         """
-        return ISTSMC.paper(self.model(), Ts=self.Ts, lam=lam, surface=self.surface,
-                            discretization=self.discretization)
+        return self._tuned(ISTSMC.paper(self.model(), Ts=self.Ts, lam=lam, surface=self.surface,
+                                        discretization=self.discretization), "istsmc", lam)
 
     def controllers(self) -> dict:
         """The three controllers the cases compare, freshly built.
