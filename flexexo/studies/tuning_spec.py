@@ -1,0 +1,222 @@
+"""A tuning study as a small TOML file, in the sweep's style, checked: :func:`load_tuning_spec`.
+
+The format (every key not listed is refused, naming its path)::
+
+    [tuning]
+    name = "fair-comparison"       # required: a label
+    rung = "designed"              # a deterministic scenario (one seed)
+    cases = ["case4"]              # the tuning cases: some of case1, case2, case4
+    controllers = ["pid", "stsmc", "istsmc"]
+    seeds = [0, 1, 2]              # optimizer seeds, at least one
+    evaluations = 2000             # per controller and seed: population × generations
+    population = 40                # candidates per generation, at least 5
+    # T = 20.0                     # horizon of every case [s]; the case's by default
+
+    [cost]
+    torque_weight = 0.016666666666666666   # [deg per N·m/s]; TORQUE_WEIGHT by default
+
+Examples
+--------
+>>> spec = tuning_spec_from_dict({"tuning": {"name": "demo", "evaluations": 80,
+...                                          "population": 8}})
+>>> spec.generations, spec.cases, spec.seeds
+(10, ('case4',), (0, 1, 2))
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from flexexo.reproduction.scenarios import SCENARIOS, scenario
+from flexexo.studies.spec import CASES, CONTROLLERS, _count, _number, _string
+from flexexo.studies.tuning_space import TORQUE_WEIGHT, TUNING_CASES
+
+__all__ = ["TuningSpec", "tuning_spec_from_dict", "load_tuning_spec"]
+
+_KEYS = {"": ("tuning", "cost"),
+         "tuning": ("name", "rung", "cases", "controllers", "seeds", "evaluations",
+                    "population", "T"),
+         "cost": ("torque_weight",)}
+
+
+@dataclass(frozen=True)
+class TuningSpec:
+    """A checked tuning study: what :func:`load_tuning_spec` returns.
+
+    Attributes
+    ----------
+    name : str
+    rung : str
+        Key of a deterministic scenario (one seed).
+    cases : tuple of str
+        The tuning cases, some of :data:`TUNING_CASES`.
+    controllers : tuple of str
+        Some of ``"pid"``, ``"stsmc"``, ``"istsmc"``.
+    seeds : tuple of int
+        The optimizer seeds.
+    evaluations : int
+        Cost evaluations per controller and seed, a multiple of ``population``.
+    population : int
+        Candidates per generation, at least 5 (best1bin draws four others).
+    T : float or None
+        Horizon of every case [s]; None for each case's own.
+    torque_weight : float
+        [deg per N·m/s].
+    """
+
+    name: str
+    rung: str = "designed"
+    cases: tuple = ("case4",)
+    controllers: tuple = CONTROLLERS
+    seeds: tuple = (0, 1, 2)
+    evaluations: int = 2000
+    population: int = 40
+    T: float | None = None
+    torque_weight: float = TORQUE_WEIGHT
+
+    @property
+    def generations(self) -> int:
+        """Generations per seed, the initial population included."""
+        return self.evaluations // self.population
+
+    def horizon(self, case: str) -> float:
+        """The horizon of ``case`` [s]: ``T``, or the case's own.
+
+        Parameters
+        ----------
+        case : str
+
+        Returns
+        -------
+        float
+        """
+        return CASES[case] if self.T is None else self.T
+
+    def describe(self) -> dict:
+        """The spec as plain data, every default filled in.
+
+        Returns
+        -------
+        dict
+            ``{"tuning": {...}, "cost": {...}}``.
+        """
+        return {"tuning": {"name": self.name, "rung": self.rung, "cases": list(self.cases),
+                           "controllers": list(self.controllers), "seeds": list(self.seeds),
+                           "evaluations": self.evaluations, "population": self.population,
+                           "T": self.T},
+                "cost": {"torque_weight": self.torque_weight}}
+
+    def digest(self) -> str:
+        """SHA-256 of :meth:`describe` as canonical JSON.
+
+        Returns
+        -------
+        str
+        """
+        text = json.dumps(self.describe(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _table(value, path: str) -> dict:
+    if not isinstance(value, dict):
+        raise ValueError(f"{path}: expected a table, got {type(value).__name__} {value!r}")
+    unknown = sorted(set(value) - set(_KEYS[path]))
+    if unknown:
+        raise ValueError(f"{(path + '.') if path else ''}{unknown[0]}: unknown key; expected "
+                         f"some of {list(_KEYS[path])}")
+    return value
+
+
+def _names(value, path: str, choices, default) -> tuple:
+    value = default if value is None else value
+    if (not isinstance(value, list) or not value or any(x not in choices for x in value)
+            or len(set(value)) != len(value)):
+        raise ValueError(f"{path}: expected a non-empty list of distinct names from "
+                         f"{list(choices)}, got {value!r}")
+    return tuple(value)
+
+
+def tuning_spec_from_dict(data: dict) -> TuningSpec:
+    """Check a tuning study given as plain data (a TOML file's content).
+
+    Parameters
+    ----------
+    data : dict
+        ``{"tuning": {...}, "cost": {...}}`` as the module's text describes.
+
+    Returns
+    -------
+    TuningSpec
+
+    Raises
+    ------
+    ValueError
+        Naming the key's path: an unknown or missing key, a value of the wrong type or
+        range, a rung with random sensors or start, a budget that is not whole
+        generations.
+    """
+    _table(data, "")
+    if "tuning" not in data:
+        raise ValueError("tuning: missing; a spec needs a [tuning] table with at least a name")
+    t = _table(data["tuning"], "tuning")
+    name = _string(t.get("name"), "tuning.name")
+    rung = _string(t.get("rung", "designed"), "tuning.rung", [s.key for s in SCENARIOS])
+    if len(scenario(rung).assumptions.seeds) != 1:
+        raise ValueError(f"tuning.rung: expected a deterministic scenario (one seed), got "
+                         f"{rung!r}, whose sensors or start are random")
+    cases = _names(t.get("cases"), "tuning.cases", TUNING_CASES, ["case4"])
+    controllers = _names(t.get("controllers"), "tuning.controllers", CONTROLLERS,
+                         list(CONTROLLERS))
+    seeds = t.get("seeds", [0, 1, 2])
+    if (not isinstance(seeds, list) or not seeds or len(set(seeds)) != len(seeds)
+            or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds)):
+        raise ValueError(f"tuning.seeds: expected a non-empty list of distinct non-negative "
+                         f"integers, got {seeds!r}")
+    population = _count(t.get("population"), "tuning.population", 40)
+    if population < 5:
+        raise ValueError(f"tuning.population: expected at least 5 (best1bin mutates with four "
+                         f"other candidates), got {population}")
+    evaluations = _count(t.get("evaluations"), "tuning.evaluations", 2000)
+    if evaluations % population or evaluations < population:
+        raise ValueError(f"tuning.evaluations: expected a multiple of population = "
+                         f"{population} (whole generations), got {evaluations}")
+    T = None
+    if "T" in t:
+        T = _number(t["T"], "tuning.T")
+        if not T > 0:
+            raise ValueError(f"tuning.T: expected a positive horizon [s], got {T!r}")
+    cost = _table(data.get("cost", {}), "cost")
+    weight = _number(cost.get("torque_weight", TORQUE_WEIGHT), "cost.torque_weight")
+    if weight < 0:
+        raise ValueError(f"cost.torque_weight: expected a non-negative weight, got {weight!r}")
+    return TuningSpec(name, rung, cases, controllers, tuple(seeds), evaluations, population,
+                      T, weight)
+
+
+def load_tuning_spec(path) -> TuningSpec:
+    """Read and check a tuning study's TOML file.
+
+    Parameters
+    ----------
+    path : path-like
+
+    Returns
+    -------
+    TuningSpec
+
+    Raises
+    ------
+    ValueError
+        If the file is not valid UTF-8 TOML, or as :func:`tuning_spec_from_dict`.
+    """
+    import tomllib
+
+    try:
+        data = tomllib.loads(Path(path).read_bytes().decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"spec: expected a UTF-8 text file: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"spec: not valid TOML: {exc}") from None
+    return tuning_spec_from_dict(data)

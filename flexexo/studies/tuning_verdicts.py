@@ -1,0 +1,320 @@
+"""The paper's claims judged with tuned gains, by the scorecard's own rules.
+
+:func:`judge_tuned` runs every case of the paper (:data:`flexexo.reproduction.cases.CASES`)
+on a rung whose controllers carry the tuned gains
+(:attr:`flexexo.reproduction.scenarios.Assumptions.gains`), reduces the runs to the case
+numbers and judges every claim with :func:`flexexo.reproduction.matrix.judge_all`, the code
+path of the verdict matrix (:func:`flexexo.reproduction.reproduce.run_scenario`, then
+:func:`flexexo.reproduction.claims.judge`): nothing is re-implemented. The result is one
+column, labelled "tuned", that the scorecard can show beside Table 2's.
+
+The rest of the module lays out a :class:`~flexexo.studies.tuning.Tuning` for its chapter:
+the costs and gains as tables (:func:`costs_table`, :func:`gains_table`), the cost
+histories (:func:`history_figure`), the claims side by side (:func:`verdict_table`) and a
+summary written from the numbers (:func:`summary`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from flexexo.reproduction.claims import CLAIMS
+from flexexo.reproduction.matrix import judge_all
+from flexexo.reproduction.reproduce import run_scenario
+from flexexo.reproduction.rules import VERDICT_LABELS
+from flexexo.reproduction.plausibility import SPEED_LIMIT
+from flexexo.reproduction.scenarios import TORQUE_LIMIT, Scenario, scenario
+from flexexo.studies.tuning_space import SPACES
+
+__all__ = ["COMPARATIVE", "TUNED_KEY", "TunedColumn", "tuned_scenario", "judge_tuned",
+           "costs_table", "gains_table", "verdict_table", "history_figure", "summary"]
+
+#: The paper's comparative claims: those that compare their subjects with another
+#: controller (a :class:`~flexexo.reproduction.claims.ClaimSpec` with comparators; the
+#: abstract's rows rest on them and are not counted again).
+COMPARATIVE = tuple(c.id for c in CLAIMS if c.comparators and c.rests_on is None)
+#: The key (and column) of the tuned scenario.
+TUNED_KEY = "tuned"
+_NAMES = {"pid": "PID", "stsmc": "STSMC", "istsmc": "ISTSMC"}
+_CASE_NAMES = {"case1": "Case 1", "case2": "Case 2", "case3": "Case 3", "case4": "Case 4",
+               "sampling": "the sampling sweep"}
+
+
+@dataclass(frozen=True)
+class TunedColumn:
+    """The claims judged on a rung with tuned gains: one column of the scorecard.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The rung with the gains (:func:`tuned_scenario`), key :data:`TUNED_KEY`.
+    verdicts : dict
+        ``{claim id: Verdict}`` for every claim of
+        :data:`~flexexo.reproduction.claims.CLAIMS`, as the verdict matrix holds them.
+    numbers : list of SeedNumbers
+        The case numbers of each seed of the rung.
+    plausibility : dict
+        ``{"plausible": bool, "fails": [str]}`` of the column.
+    """
+
+    scenario: Scenario
+    verdicts: dict
+    numbers: list
+    plausibility: dict
+
+
+def tuned_scenario(gains: tuple, rung: str = "designed") -> Scenario:
+    """The rung ``rung`` with its controllers carrying ``gains``.
+
+    Parameters
+    ----------
+    gains : tuple of (controller, setting, value)
+        As :attr:`flexexo.reproduction.scenarios.Assumptions.gains` takes them
+        (:meth:`flexexo.studies.tuning.Tuning.gains`).
+    rung : str
+        Key of the scenario the gains were tuned on.
+
+    Returns
+    -------
+    Scenario
+        Key :data:`TUNED_KEY`, kind ``"tuned"``, based on ``rung``.
+    """
+    base = scenario(rung)
+    tuned = sorted({c for c, _, _ in gains})
+    return Scenario(TUNED_KEY, f"{base.label}, tuned gains", "tuned",
+                    base.assumptions.replace(gains=tuple(gains)),
+                    f"the gains of {', '.join(_NAMES[c] for c in tuned) or 'no controller'} "
+                    f"replaced by those one tuning procedure found",
+                    "every controller tuned by the same optimizer, budget and cost on the "
+                    "same cases (flexexo.studies.tuning)", rung)
+
+
+def judge_tuned(gains: tuple, rung: str = "designed") -> TunedColumn:
+    """Every claim judged with the tuned gains, by the verdict matrix's own code.
+
+    Parameters
+    ----------
+    gains : tuple of (controller, setting, value)
+        The tuned gains; an empty tuple gives Table 2's, and so the rung's own column.
+    rung : str
+        Key of the scenario the gains were tuned on.
+
+    Returns
+    -------
+    TunedColumn
+        Each seed of the rung run by :func:`~flexexo.reproduction.reproduce.run_scenario`
+        and every claim judged by :func:`~flexexo.reproduction.matrix.judge_all`.
+    """
+    sc = tuned_scenario(gains, rung)
+    numbers = [run_scenario(sc, seed) for seed in sc.assumptions.seeds]
+    m = judge_all([sc], {sc.key: numbers})
+    return TunedColumn(sc, {c.id: m.verdicts[c.id][sc.key] for c in CLAIMS}, numbers,
+                       m.plausibility.get(sc.key, {"plausible": True, "fails": []}))
+
+
+def costs_table(tuning):
+    """Each controller's cost: Table 2's gains, each seed's best and the best of all.
+
+    Parameters
+    ----------
+    tuning : Tuning
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per controller: ``Table 2``, ``seed <s>`` for each seed, ``tuned`` (the
+        lowest), ``evaluations`` (per seed), in the cost's units.
+    """
+    import pandas as pd
+
+    rec = tuning.record
+    rows = []
+    for c in rec["spec"]["tuning"]["controllers"]:
+        row = {"controller": _NAMES[c], "Table 2": rec["table2_cost"][c]}
+        for r in rec["runs"]:
+            if r["controller"] == c:
+                row[f"seed {r['seed']}"] = r["best_cost"]
+        row["tuned"] = rec["best"][c]["cost"]
+        row["evaluations"] = rec["budget"]["evaluations_per_seed"]
+        rows.append(row)
+    return pd.DataFrame(rows).set_index("controller")
+
+
+def gains_table(tuning):
+    """Each gain: its range, Table 2's value, the tuned value and whether it sits at a bound.
+
+    Parameters
+    ----------
+    tuning : Tuning
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (controller, gain): ``unit``, ``low``, ``high``, ``scale``,
+        ``Table 2``, ``tuned`` (the best seed's), ``position`` (0 at ``low``, 1 at
+        ``high``, on the gain's scale), ``at bound`` (``"low"``, ``"high"`` or ``""``),
+        and the best of each seed (``seed <s>``).
+    """
+    import pandas as pd
+
+    from flexexo.studies.tuning_space import Gain
+
+    rec = tuning.record
+    rows = []
+    for c in rec["spec"]["tuning"]["controllers"]:
+        best = rec["best"][c]
+        for g in (Gain(**d) for d in rec["spaces"][c]):
+            row = {"controller": _NAMES[c], "gain": g.name, "unit": g.unit, "low": g.low,
+                   "high": g.high, "scale": g.scale, "Table 2": g.table2,
+                   "tuned": best["gains"][g.name],
+                   "position": g.position(best["gains"][g.name]),
+                   "at bound": best["at_bound"][g.name] or ""}
+            for r in rec["runs"]:
+                if r["controller"] == c:
+                    row[f"seed {r['seed']}"] = r["best"][g.name]
+            rows.append(row)
+    return pd.DataFrame(rows).set_index(["controller", "gain"])
+
+
+def verdict_table(table2: dict, tuned: TunedColumn, claims=COMPARATIVE):
+    """The claims' verdicts with Table 2's gains and with tuned gains, side by side.
+
+    Parameters
+    ----------
+    table2 : dict
+        ``{claim id: Verdict}`` of the rung with Table 2's gains (its column of the verdict
+        matrix).
+    tuned : TunedColumn
+        :func:`judge_tuned` of the tuned gains.
+    claims : sequence of str
+        Claim ids; the comparative claims by default.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per claim: ``claim`` (its text), ``where``, the verdict and what was measured
+        under ``Table 2`` and under ``tuned``, and ``moved`` (whether the verdict differs).
+    """
+    import pandas as pd
+
+    texts = {c.id: c for c in CLAIMS}
+    rows = []
+    for cid in claims:
+        a, b = table2[cid], tuned.verdicts[cid]
+        rows.append({"id": cid, "claim": texts[cid].text, "where": texts[cid].where,
+                     "Table 2": VERDICT_LABELS[a.verdict], "measured (Table 2)": a.measured,
+                     "tuned": VERDICT_LABELS[b.verdict], "measured (tuned)": b.measured,
+                     "moved": a.verdict != b.verdict})
+    return pd.DataFrame(rows).set_index("id")
+
+
+def history_figure(tuning):
+    """The best cost against the evaluations, per seed, one panel per controller.
+
+    Parameters
+    ----------
+    tuning : Tuning
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Log-scaled cost; the dashed line is Table 2's gains' cost, the dotted one the
+        cap above which a run was lost.
+    """
+    import matplotlib.pyplot as plt
+
+    from flexexo.studies.tuning_space import COST_CAP
+
+    rec, h = tuning.record, tuning.history
+    names = rec["spec"]["tuning"]["controllers"]
+    fig, axes = plt.subplots(1, len(names), figsize=(4.0 * len(names), 3.4), sharey=True,
+                             squeeze=False)
+    for ax, c in zip(axes[0], names):
+        mine = h[h["controller"] == c]
+        for k, (seed, part) in enumerate(mine.groupby("seed")):
+            ax.semilogy(part["evaluation"], part["best"], color=f"C{k}", label=f"seed {seed}")
+        ax.axhline(rec["table2_cost"][c], color="k", ls="--", lw=1, label="Table 2's gains")
+        ax.axhline(COST_CAP, color="0.5", ls=":", lw=1, label="lost above")
+        ax.set(title=_NAMES[c], xlabel="evaluations")
+    axes[0][0].set_ylabel("best cost so far")
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def summary(tuning, table2: dict, tuned: TunedColumn) -> str:
+    """What the tuning found, in sentences written from its numbers (Markdown).
+
+    Parameters
+    ----------
+    tuning : Tuning
+    table2 : dict
+        ``{claim id: Verdict}`` of the rung with Table 2's gains.
+    tuned : TunedColumn
+        :func:`judge_tuned` of the tuned gains.
+
+    Returns
+    -------
+    str
+        The tuned λ and whether it lies at a bound, whether tuned ISTSMC beats tuned
+        STSMC, which optima sit at bounds, the runs of unseen cases that did not finish,
+        the plausibility check, and how many comparative claims each column reproduces,
+        naming those whose verdict moved.
+    """
+    rec = tuning.record
+    best, t2 = rec["best"], rec["table2_cost"]
+    out = []
+    if "istsmc" in best:
+        lam = best["istsmc"]["gains"]["lam"]
+        where = best["istsmc"]["at_bound"]["lam"]
+        seeds = [r["best"]["lam"] for r in rec["runs"] if r["controller"] == "istsmc"]
+        out.append(f"The tuned λ is {_fmt(lam)} (best seed; the seeds' optima span "
+                   f"{_fmt(min(seeds))} to {_fmt(max(seeds))})"
+                   + (f", at the {where} bound of its range." if where else
+                      ", inside its range, not at a bound.")
+                   + (" Table 2's λ is " + _fmt(SPACES["istsmc"][3].table2) + "."))
+    if "istsmc" in best and "stsmc" in best:
+        a, b = best["istsmc"]["cost"], best["stsmc"]["cost"]
+        rel = "at most" if a <= b else "more than"
+        out.append(f"Tuned ISTSMC costs {_fmt(a)} against tuned STSMC's {_fmt(b)}: {rel} "
+                   f"STSMC's" + ("." if a <= b else
+                                 ", although λ = −1/2 (STSMC) lies in ISTSMC's range: within "
+                                 "this budget the optimizer did not find STSMC's optimum in "
+                                 "ISTSMC's larger space."))
+    for c, b in best.items():
+        bounds = [f"{g} ({w})" for g, w in b["at_bound"].items() if w]
+        lost = t2[c] > 1000.0
+        out.append(f"{_NAMES[c]}: cost {_fmt(b['cost'])} tuned against {_fmt(t2[c])} with "
+                   f"Table 2's gains" + (" (which lose the arm)" if lost else "") + "; "
+                   + ("gains at a bound: " + ", ".join(bounds) if bounds
+                      else "no gain at a bound") + ".")
+    tuned_on = set(rec["spec"]["tuning"]["cases"])
+    unseen = [f"{_CASE_NAMES.get(case, case)}, {name} {st['status']} at t = {st['t_end']:.2f} s"
+              for n in tuned.numbers[:1] for case, runs in n.runs.items()
+              if case not in tuned_on for name, st in runs.items() if st["status"] != "ok"]
+    out.append("On the cases the tuning did not see, " + (
+        "every run with the tuned gains finished." if not unseen else
+        f"{len(unseen)} {'run does' if len(unseen) == 1 else 'runs do'} not finish: "
+        + "; ".join(unseen) + "."))
+    pl = tuned.numbers[0].plausibility if tuned.numbers else None
+    if not tuned.plausibility["plausible"] and pl is not None:
+        out.append("With the tuned gains the rung fails the plausibility check ("
+                   + "; ".join(tuned.plausibility["fails"]) + "): "
+                   f"commanded torque up to {_fmt(pl.max_torque_Nm)} N·m ({pl.torque_run}) "
+                   f"against the assumed drive's {_fmt(TORQUE_LIMIT)} N·m, motor speed up to "
+                   f"{_fmt(pl.max_motor_speed_rad_s)} rad/s ({pl.speed_run}) against "
+                   f"{_fmt(SPEED_LIMIT)} rad/s. The rung has no torque limit and the cost no "
+                   "term for peak torque, so nothing in the tuning held them back.")
+    ok = lambda col: [cid for cid in COMPARATIVE if col[cid].verdict == "reproduced"]  # noqa: E731
+    a, b = ok(table2), ok(tuned.verdicts)
+    moved = [cid for cid in COMPARATIVE if table2[cid].verdict != tuned.verdicts[cid].verdict]
+    out.append(f"Of the {len(COMPARATIVE)} comparative claims, Table 2's gains reproduce "
+               f"{len(a)} and the tuned gains {len(b)}; "
+               + (f"{len(moved)} {'verdict moves' if len(moved) == 1 else 'verdicts move'}: "
+                  + "; ".join(f"{cid} from {VERDICT_LABELS[table2[cid].verdict]} to "
+                              f"{VERDICT_LABELS[tuned.verdicts[cid].verdict]}" for cid in moved)
+                  + "." if moved else "no verdict moves."))
+    return "\n\n".join(out)

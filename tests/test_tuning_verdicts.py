@@ -1,0 +1,95 @@
+"""The claims judged with tuned gains (flexexo.studies.tuning_verdicts), and the chapter's tables."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexexo.reproduction.claims import CLAIMS
+from flexexo.reproduction.scenarios import AS_DESIGNED, sine_reference
+from flexexo.sim.simulation import simulate
+from flexexo.studies.tuning import load_tuning
+from flexexo.studies.tuning_space import AT_BOUND
+from flexexo.studies.tuning_verdicts import (COMPARATIVE, costs_table, gains_table, history_figure,
+                                             judge_tuned, summary, verdict_table)
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def tuning():
+    return load_tuning(ROOT / "book" / "data" / "tuning")
+
+
+@pytest.fixture(scope="module")
+def table2():
+    return judge_tuned(())
+
+
+@pytest.fixture(scope="module")
+def tuned(tuning):
+    return judge_tuned(tuning.gains())
+
+
+def test_without_gains_the_column_is_the_scorecards_designed_column(table2):
+    """The same code path as the matrix: Table 2's gains give the reviewed verdicts."""
+    snap = json.loads((ROOT / "book" / "data" / "verdict_snapshot.json").read_text())["verdicts"]
+    assert {c.id: table2.verdicts[c.id].verdict for c in CLAIMS} == {
+        c.id: snap[c.id]["designed"] for c in CLAIMS}
+    assert table2.plausibility["plausible"]
+
+
+def test_comparative_claims_are_those_with_comparators():
+    ids = {c.id: c for c in CLAIMS}
+    assert "C4-smaller-error" in COMPARATIVE and "C2-order" in COMPARATIVE
+    assert "C1-PID-overshoot" not in COMPARATIVE and "A-steady" not in COMPARATIVE
+    assert all(ids[c].comparators and ids[c].rests_on is None for c in COMPARATIVE)
+
+
+def test_the_tuned_gains_reach_the_runs(tuning, tuned):
+    """Case 4's ISTSMC numbers of the tuned column are those of a plain run with those gains."""
+    gains = tuning.record["best"]["istsmc"]["gains"]
+    ctrl = tuned.scenario.assumptions.istsmc()
+    assert ctrl.k1 == gains["k1"] and ctrl.lam == gains["lam"]
+    res = simulate(AS_DESIGNED.plant(), ctrl, sine_reference(), 20.0, **AS_DESIGNED.sim_kwargs(0))
+    late = res.t >= 2.0
+    rms = [math.degrees(float(np.sqrt(np.mean(res.error[late, j] ** 2)))) for j in (0, 1)]
+    np.testing.assert_allclose(tuned.numbers[0].case4.istsmc.rmse_deg, rms, rtol=1e-6)
+    assert tuned.verdicts["C4-smaller-error"].measured != "" and tuned.scenario.key == "tuned"
+
+
+def test_the_side_by_side_table_marks_what_moved(table2, tuned):
+    tab = verdict_table(table2.verdicts, tuned)
+    assert list(tab.index) == list(COMPARATIVE)
+    for cid, row in tab.iterrows():
+        assert row["moved"] == (table2.verdicts[cid].verdict != tuned.verdicts[cid].verdict)
+    text = summary(load_tuning(ROOT / "book" / "data" / "tuning"), table2.verdicts, tuned)
+    n_moved = int(tab["moved"].sum())
+    assert (f"{n_moved} verdicts move" in text) or (n_moved == 1 and "1 verdict moves" in text) \
+        or (n_moved == 0 and "no verdict moves" in text)
+
+
+def test_the_tables_follow_the_record(tuning):
+    costs = costs_table(tuning)
+    rec = tuning.record
+    for c, row in zip(rec["spec"]["tuning"]["controllers"], costs.itertuples()):
+        assert row.tuned == rec["best"][c]["cost"] and row._1 == rec["table2_cost"][c]
+    g = gains_table(tuning)
+    for (_, _), row in g.iterrows():
+        assert (row["at bound"] == "high") == (row["position"] >= 1 - AT_BOUND)
+        assert (row["at bound"] == "low") == (row["position"] <= AT_BOUND)
+
+
+def test_the_history_figure_has_a_line_per_seed(tuning):
+    import matplotlib.pyplot as plt
+
+    fig = history_figure(tuning)
+    try:
+        seeds = len(tuning.record["spec"]["tuning"]["seeds"])
+        assert len(fig.axes) == len(tuning.record["spec"]["tuning"]["controllers"])
+        assert all(len(ax.lines) == seeds + 2 for ax in fig.axes)  # seeds, Table 2, the cap
+    finally:
+        plt.close(fig)
