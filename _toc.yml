@@ -30,6 +30,9 @@ parts:
   - caption: Deployment
     chapters:
       - file: notebooks/50_export_c
+  - caption: Where each claim holds
+    chapters:
+      - file: notebooks/62_tuning
   - caption: Back matter
     chapters:
       - file: book/glossary

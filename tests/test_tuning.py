@@ -217,6 +217,15 @@ def test_committed_optima_cost_what_the_code_computes(committed):
             committed.record["table2_cost"][c], rel=REFERENCE_RTOL), c
 
 
+def test_committed_tuned_istsmc_is_at_least_as_good_as_tuned_stsmc(committed):
+    """λ = −1/2 lies in ISTSMC's range, where it is STSMC: with the full budget the optimizer
+    must find at least STSMC's optimum (the small version's budget need not)."""
+    lam = next(g for g in SPACES["istsmc"] if g.name == "lam")
+    assert lam.low <= -0.5 <= lam.high
+    best = committed.record["best"]
+    assert best["istsmc"]["cost"] <= best["stsmc"]["cost"]
+
+
 def write_reference():
     """Run the small version and record it as the reference."""
     spec = tuning_spec_from_dict(SMALL)

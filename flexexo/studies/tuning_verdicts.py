@@ -23,10 +23,11 @@ from flexexo.reproduction.reproduce import run_scenario
 from flexexo.reproduction.rules import VERDICT_LABELS
 from flexexo.reproduction.plausibility import SPEED_LIMIT
 from flexexo.reproduction.scenarios import TORQUE_LIMIT, Scenario, scenario
-from flexexo.studies.tuning_space import SPACES
+from flexexo.studies.tuning_space import AT_BOUND, SPACES
 
 __all__ = ["COMPARATIVE", "TUNED_KEY", "TunedColumn", "tuned_scenario", "judge_tuned",
-           "costs_table", "gains_table", "verdict_table", "history_figure", "summary"]
+           "spaces_table", "costs_table", "gains_table", "verdict_table", "history_figure",
+           "summary", "as_markdown"]
 
 #: The paper's comparative claims: those that compare their subjects with another
 #: controller (a :class:`~flexexo.reproduction.claims.ClaimSpec` with comparators; the
@@ -109,6 +110,56 @@ def judge_tuned(gains: tuple, rung: str = "designed") -> TunedColumn:
     m = judge_all([sc], {sc.key: numbers})
     return TunedColumn(sc, {c.id: m.verdicts[c.id][sc.key] for c in CLAIMS}, numbers,
                        m.plausibility.get(sc.key, {"plausible": True, "fails": []}))
+
+
+def spaces_table(tuning):
+    """The search space of each controller, as the tuning ran it: ranges and reasons.
+
+    Parameters
+    ----------
+    tuning : Tuning
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (controller, gain): ``unit``, ``low``, ``high``, ``scale``,
+        ``Table 2`` and ``reason``.
+    """
+    import pandas as pd
+
+    rows = [{"controller": _NAMES[c], "gain": g["name"], "unit": g["unit"], "low": g["low"],
+             "high": g["high"], "scale": g["scale"], "Table 2": g["table2"],
+             "reason": g["reason"]}
+            for c in tuning.record["spec"]["tuning"]["controllers"]
+            for g in tuning.record["spaces"][c]]
+    return pd.DataFrame(rows).set_index(["controller", "gain"])
+
+
+def as_markdown(df, digits: int = 4) -> str:
+    """A table as Markdown, numbers to ``digits`` significant digits.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Its index (one level or several) becomes the first columns.
+    digits : int
+        Significant digits of floats.
+
+    Returns
+    -------
+    str
+        A Markdown table, every cell escaped with
+        :func:`flexexo.reproduction.matrix.md_cell`.
+    """
+    from flexexo.reproduction.matrix import md_cell
+
+    flat = df.reset_index()
+    cell = lambda v: (f"{v:.{digits}g}" if isinstance(v, float) else  # noqa: E731
+                      "yes" if v is True else "" if v is False else md_cell(v))
+    head = "| " + " | ".join(md_cell(c) for c in flat.columns) + " |"
+    rule = "|" + "---|" * len(flat.columns)
+    body = ["| " + " | ".join(cell(v) for v in row) + " |" for row in flat.itertuples(index=False)]
+    return "\n".join([head, rule, *body])
 
 
 def costs_table(tuning):
@@ -271,10 +322,13 @@ def summary(tuning, table2: dict, tuned: TunedColumn) -> str:
         lam = best["istsmc"]["gains"]["lam"]
         where = best["istsmc"]["at_bound"]["lam"]
         seeds = [r["best"]["lam"] for r in rec["runs"] if r["controller"] == "istsmc"]
+        g = SPACES["istsmc"][3]
         out.append(f"The tuned λ is {_fmt(lam)} (best seed; the seeds' optima span "
-                   f"{_fmt(min(seeds))} to {_fmt(max(seeds))})"
-                   + (f", at the {where} bound of its range." if where else
-                      ", inside its range, not at a bound.")
+                   f"{_fmt(min(seeds))} to {_fmt(max(seeds))}), "
+                   f"{100 * g.position(lam):.0f} % of the way from {_fmt(g.low)} to "
+                   f"{_fmt(g.high)}"
+                   + (f": at the {where} bound of its range." if where else
+                      f", not at a bound (at a bound means within {100 * AT_BOUND:g} % of an end).")
                    + (" Table 2's λ is " + _fmt(SPACES["istsmc"][3].table2) + "."))
     if "istsmc" in best and "stsmc" in best:
         a, b = best["istsmc"]["cost"], best["stsmc"]["cost"]
