@@ -114,7 +114,7 @@ RATE_CANDIDATES = {
 SENSING_RATE = "Levant, order 2"
 
 
-#: The settings that :attr:`Assumptions.gains` may replace, per controller: the gains the
+#: The settings that ``Assumptions.gains`` may replace, per controller: the gains the
 #: controllers' ``.paper`` factories take from Table 2 (the PID's per joint, the surface's
 #: ``c`` as its three gains).
 GAIN_CONTROLLERS = {"pid": ("kp", "ki", "kd"), "stsmc": ("c", "k1", "k2"),
@@ -122,7 +122,7 @@ GAIN_CONTROLLERS = {"pid": ("kp", "ki", "kd"), "stsmc": ("c", "k1", "k2"),
 
 
 def _check_gains(gains) -> None:
-    """Refuse an :attr:`Assumptions.gains` that is not a tuple of distinct known triples."""
+    """Refuse an ``Assumptions.gains`` that is not a tuple of distinct known triples."""
     if not isinstance(gains, tuple):
         raise ValueError(f"gains: expected a tuple of (controller, setting, value), got "
                          f"{type(gains).__name__} {gains!r}")
@@ -211,7 +211,7 @@ class Assumptions:
         ``"c"``, ``"k1"``, ``"k2"`` and, for ISTSMC, ``"lam"``), applied after
         the ``.paper`` factory in the units of the controller's docstring.
         Empty (every scenario of this module): Table 2's gains. Written by
-        :mod:`flexexo.studies.tuning`; Case 3's λ and the sampling sweep's
+        ``flexexo.studies.tuning``; Case 3's λ and the sampling sweep's
         ``Ts`` still override what they vary.
     """
 

@@ -439,7 +439,7 @@ class Tuning:
             "tuning": {k: v for k, v in self.record["spec"]["tuning"].items() if v is not None}})
 
     def gains(self, controllers=None) -> tuple:
-        """The best gains of each controller, as :attr:`Assumptions.gains` takes them.
+        """The best gains of each controller, as ``Assumptions.gains`` takes them.
 
         Parameters
         ----------

@@ -147,7 +147,7 @@ SPACES = {
 
 
 def settings_of(controller: str, values) -> tuple:
-    """The :attr:`~flexexo.reproduction.scenarios.Assumptions.gains` of one point of a space.
+    """The ``Assumptions.gains`` of one point of a space.
 
     Parameters
     ----------

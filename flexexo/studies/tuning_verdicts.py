@@ -2,7 +2,7 @@
 
 :func:`judge_tuned` runs every case of the paper (:data:`flexexo.reproduction.cases.CASES`)
 on a rung whose controllers carry the tuned gains
-(:attr:`flexexo.reproduction.scenarios.Assumptions.gains`), reduces the runs to the case
+(``Assumptions.gains`` (:mod:`flexexo.reproduction.scenarios`)), reduces the runs to the case
 numbers and judges every claim with :func:`flexexo.reproduction.matrix.judge_all`, the code
 path of the verdict matrix (:func:`flexexo.reproduction.reproduce.run_scenario`, then
 :func:`flexexo.reproduction.claims.judge`): nothing is re-implemented. The result is one
@@ -69,7 +69,7 @@ def tuned_scenario(gains: tuple, rung: str = "designed") -> Scenario:
     Parameters
     ----------
     gains : tuple of (controller, setting, value)
-        As :attr:`flexexo.reproduction.scenarios.Assumptions.gains` takes them
+        As ``Assumptions.gains`` (:mod:`flexexo.reproduction.scenarios`) takes them
         (:meth:`flexexo.studies.tuning.Tuning.gains`).
     rung : str
         Key of the scenario the gains were tuned on.
