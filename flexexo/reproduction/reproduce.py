@@ -28,8 +28,9 @@ from flexexo.reproduction.numbers_file import load_numbers, write_numbers
 from flexexo.reproduction.plausibility import plausibility
 from flexexo.reproduction.scenarios import SCENARIOS, Scenario
 
-__all__ = ["run_scenario", "run_all", "load_or_run", "fingerprint", "OUTPUT_ENTRIES", "MANIFEST",
-           "BOOK_REPRODUCTION", "book_reproduction"]
+__all__ = ["run_scenario", "run_all", "load_or_run", "rerun_notice", "fingerprint", "OUTPUT_ENTRIES",
+           "MANIFEST", "BOOK_REPRODUCTION", "book_reproduction", "PROGRESS_FORMS",
+           "CORE_SECONDS_PER_RUN"]
 
 #: Where the book's reproduction lives, relative to the book's root (the folder of ``_toc.yml``).
 BOOK_REPRODUCTION = Path("_build") / "reproduction"
@@ -143,8 +144,9 @@ def run_all(out_dir, scenarios=SCENARIOS, workers: int | None = None, save_runs:
         Processes to use; by default the number of CPUs (at most 2 tasks
         run per core at once since each task is a whole scenario).
     save_runs : bool
-    progress : bool
-        Show a progress bar.
+    progress : bool or type
+        Show a progress bar: ``True`` for tqdm's text bar (on stderr), or a
+        tqdm class (``tqdm.notebook.tqdm``) for that form of bar.
 
     Returns
     -------
@@ -156,6 +158,10 @@ def run_all(out_dir, scenarios=SCENARIOS, workers: int | None = None, save_runs:
 
     from tqdm import tqdm
 
+    if progress is True or progress is False:
+        bar_class = tqdm
+    else:
+        bar_class, progress = progress, True
     final = _output_folder(out_dir)
     _check_publishable(final)
     final.parent.mkdir(parents=True, exist_ok=True)
@@ -168,7 +174,8 @@ def run_all(out_dir, scenarios=SCENARIOS, workers: int | None = None, save_runs:
         scenarios = list(scenarios)
         # The source as the run starts: a file edited during the run makes the stamp stale.
         stamp = fingerprint()
-        matrix = _run_all_into(out, scenarios, workers, save_runs, progress, tqdm, multiprocessing)
+        matrix = _run_all_into(out, scenarios, workers, save_runs, progress, bar_class,
+                               multiprocessing)
         if [s.key for s in scenarios] == [s.key for s in SCENARIOS]:
             # Last, and only for a complete run: what the book's chapters trust (load_or_run).
             (out / "fingerprint.txt").write_text(stamp + "\n")
@@ -266,7 +273,90 @@ def fingerprint() -> str:
     return h.hexdigest()[:16]
 
 
-def load_or_run(out_dir, progress: bool = False) -> tuple:
+#: How :func:`load_or_run` may tell that it reruns the reproduction (``progress``).
+PROGRESS_FORMS = ("auto", "notebook", "text", "off")
+#: Seconds of one core per scenario and seed, with the compiled loops already in the cache:
+#: ``time python -m flexexo reproduce`` counted 36.8 s of CPU (user and system, the worker
+#: processes included) for the 94 runs, on the two-core machine the book is built on.
+#: Only the duration :func:`rerun_notice` announces rests on it.
+CORE_SECONDS_PER_RUN = 0.4
+
+
+def _stale(out: Path):
+    """Why the reproduction in ``out`` cannot be reused, or None if it can."""
+    stamp = out / "fingerprint.txt"
+    if not out.exists():
+        return "there is none there yet"
+    if not stamp.is_file():
+        return "the folder holds no complete reproduction (no fingerprint.txt)"
+    saved, now = stamp.read_text().strip(), fingerprint()
+    if saved != now:
+        return f"the one there was made by other code (fingerprint {saved}, this code's {now})"
+    missing = [f for f in ("matrix.json", "numbers.json") if not (out / f).exists()]
+    if missing:
+        return f"{' and '.join(missing)} {'is' if len(missing) == 1 else 'are'} missing there"
+    return None
+
+
+def _form(progress) -> str:
+    """The form of ``progress`` that applies where this runs (see :func:`load_or_run`)."""
+    if progress is True or progress is False:
+        return "text" if progress else "off"
+    if progress not in PROGRESS_FORMS:
+        raise ValueError(f"progress: expected one of {list(PROGRESS_FORMS)} or a bool, "
+                         f"got {progress!r}")
+    if progress != "auto":
+        return progress
+    import sys
+
+    ipython = sys.modules.get("IPython")
+    shell = ipython.get_ipython() if ipython is not None else None
+    if getattr(shell, "kernel", None) is None:
+        return "text"  # a script, the terminal, IPython's terminal shell
+    if "JPY_SESSION_NAME" not in os.environ:
+        # A kernel no Jupyter server started (the book's build, nbmake): its output is the
+        # page, which shows what the chapter shows and nothing about how it was made.
+        return "off"
+    try:
+        import ipywidgets  # noqa: F401  (tqdm's notebook bar is a widget)
+    except ImportError:
+        return "text"
+    return "notebook"
+
+
+def rerun_notice(out_dir, why: str, runs: int, cores: int) -> str:
+    """The line :func:`load_or_run` shows before it reruns the reproduction.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        Where the reproduction is written.
+    why : str
+        Why the saved one cannot be used.
+    runs : int
+        Scenario-seed runs to do.
+    cores : int
+        Cores they run on.
+
+    Returns
+    -------
+    str
+        One line: what is done, why, where, and about how long it takes
+        (:data:`CORE_SECONDS_PER_RUN` per run, spread over the cores).
+
+    Examples
+    --------
+    >>> rerun_notice("/book/_build/reproduction", "there is none there yet", 94, 2)
+    'Running the reproduction (94 runs of the cases) into /book/_build/reproduction, since there is none there yet: about 19 s on 2 cores (more the first time, while its loops compile).'
+    """
+    seconds = runs * CORE_SECONDS_PER_RUN / max(1, min(cores, runs))
+    took = f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.0f} min"
+    return (f"Running the reproduction ({runs} runs of the cases) into {out_dir}, since {why}: "
+            f"about {took} on {cores} core{'s' if cores != 1 else ''} (more the first time, while "
+            f"its loops compile).")
+
+
+def load_or_run(out_dir, progress="auto") -> tuple:
     """The reproduction saved in ``out_dir`` if this code wrote it; else rerun it.
 
     Parameters
@@ -276,8 +366,18 @@ def load_or_run(out_dir, progress: bool = False) -> tuple:
         ``fingerprint.txt`` matches :func:`fingerprint` and ``matrix.json``
         and ``numbers.json`` exist; otherwise everything is rerun there (a
         stale stamp is removed first) and a new stamp is written.
-    progress : bool
-        Show a progress bar if it reruns.
+    progress : {"auto", "notebook", "text", "off"} or bool
+        How a rerun says so: ``"text"`` prints one line (:func:`rerun_notice`:
+        what, why, where, about how long) and tqdm's text bar to stderr;
+        ``"notebook"`` prints the line and shows tqdm's notebook bar (a
+        widget); ``"off"`` says nothing. ``"auto"`` is ``"notebook"`` in a
+        kernel that a Jupyter server started (JupyterLab: the kernel has
+        ``JPY_SESSION_NAME`` in its environment) where ipywidgets is
+        installed, ``"text"`` there without ipywidgets and outside a kernel
+        (a script, the terminal), and ``"off"`` in a kernel no server started
+        (the book's build, nbmake), whose output is the page. ``True`` is
+        ``"text"``, ``False`` is ``"off"``. Reusing a saved reproduction is
+        silent.
 
     Returns
     -------
@@ -285,11 +385,27 @@ def load_or_run(out_dir, progress: bool = False) -> tuple:
         The verdict matrix and the numbers of every scenario and seed,
         ``{scenario key: [SeedNumbers of each seed]}``
         (:func:`~flexexo.reproduction.numbers_file.load_numbers`).
+
+    Raises
+    ------
+    ValueError
+        If ``progress`` is none of the above.
     """
+    import sys
+
     out = Path(out_dir)
-    stamp = out / "fingerprint.txt"
-    if not (stamp.exists() and stamp.read_text().strip() == fingerprint()
-            and (out / "matrix.json").exists() and (out / "numbers.json").exists()):
-        run_all(out, progress=progress)  # publishes the whole folder, its stamp included
+    form = _form(progress)
+    why = _stale(out)
+    if why is not None:
+        bar = False
+        if form != "off":
+            runs = sum(len(s.assumptions.seeds) for s in SCENARIOS)
+            line = rerun_notice(out.expanduser().resolve(), why, runs, os.cpu_count() or 1)
+            print(line, file=sys.stdout if form == "notebook" else sys.stderr, flush=True)
+            if form == "notebook":
+                from tqdm.notebook import tqdm as bar
+            else:
+                bar = True
+        run_all(out, progress=bar)  # publishes the whole folder, its stamp included
     matrix = Matrix.from_dict(json.loads((out / "matrix.json").read_text()))
     return matrix, load_numbers(out / "numbers.json")
