@@ -14,5 +14,12 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
   "$VENV/bin/python" -m pip install --quiet -r requirements.txt
   echo "$want" > "$STAMP"
 fi
+# JupyterLab's settings for the notebooks (README: .venv/bin/jupyter lab notebooks/): a saved
+# notebook keeps its widgets' state, so that it reopens with them instead of "model not found".
+LAB_OVERRIDES="$VENV/share/jupyter/lab/settings/overrides.d/flexexo.json"
+if ! cmp -s scripts/jupyterlab_overrides.json "$LAB_OVERRIDES"; then
+  mkdir -p "$(dirname "$LAB_OVERRIDES")"
+  cp scripts/jupyterlab_overrides.json "$LAB_OVERRIDES"
+fi
 export PATH="$VENV/bin:$PATH"
 export MPLBACKEND=Agg
