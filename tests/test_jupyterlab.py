@@ -337,7 +337,8 @@ return {images: imgs.length - inWidget.length, widgetImages: inWidget.length,
             .map(o => o.textContent).join('\\n'),
         widgetTracebacks: [...node.querySelectorAll('.widget-output [data-mime-type="application/vnd.jupyter.stderr"]')]
             .map(o => o.textContent).filter(t => /Traceback|Error/.test(t)).map(t => t.slice(-600)),
-        sliders: node.querySelectorAll('.widget-slider, .jupyter-widget-slider').length};""" % WIDGET_ERROR,
+        sliders: node.querySelectorAll('.widget-slider, .jupyter-widget-slider').length,
+        progressBars: node.querySelectorAll('.widget-hprogress').length};""" % WIDGET_ERROR,
                          path)
 
     def settled(self, path: str, done, timeout: float = 60.0) -> dict:
@@ -440,11 +441,13 @@ def test_case_1_runs_whole_in_jupyterlab(lab, check_book, tmp_path):
     assert _errors(nb) == []
     ran = re.search(r"Running the reproduction \(\d+ runs of the cases\) into \S+, since .+: "
                     r"about \d+ (s|min) on \d+ cores?", _outputs_text(nb))
+    shown = lab.shown(CASE)
     if lab.reused is None:
         assert ran, "the chapter reran the reproduction without saying so"
+        assert shown["progressBars"] == 1, shown  # tqdm's, a widget in JupyterLab
     else:
         assert not ran, f"the reproduction in {lab.reused} was not reused"
-    shown = lab.shown(CASE)
+        assert shown["progressBars"] == 0, shown
     want = _book_figures(check_book, nb, CASE, tmp_path)
     assert want == len(CASE_PAGES["case1"].figures) > 0  # glued for the book, shown in Jupyter
     assert shown["images"] == want, shown
