@@ -6,5 +6,6 @@ what it measures), ``numbers`` and ``numbers_file`` (those numbers, typed, and
 and the paper's claims), ``choices`` (the choices that were revised, with the
 verdicts they moved), ``matrix`` (every claim under every scenario),
 ``reproduce`` (every case under every scenario, run and published), and for the
-book ``tables``, ``figures``, ``case_page`` and ``report``.
+book ``tables``, ``figures``, ``case_page``, ``case_summary`` (a case's claim table and
+conclusion), ``report`` and ``explorer`` (the interactive chapter's runs and controls).
 """
