@@ -172,6 +172,28 @@ class Assumptions:
         ``"rk4"`` with friction reruns the 80 classical steps that were the
         default before the eighth-order steps replaced them (see the
         assumptions chapter).
+    spring_rate : float or None
+        Continuous unknowns of the verdict maps (:mod:`flexexo.studies.maps`),
+        this field and the three below; each default leaves every reading
+        above as it is, bit for bit. ``spring_rate``: both springs' rate
+        [N·m/rad] for the plant and the controllers' model alike, in place of
+        the ``spring`` reading (Table 1's "2 N.m" is 2 N·m/rad per radian,
+        114.6 N·m/rad per degree); None: the ``spring`` reading.
+    gravity_factor : float
+        sin of the plane of motion's tilt from the horizontal, in [0, 1]: the
+        gravity acting in the plane is ``g·gravity_factor`` for the plant and
+        the model alike (1: the vertical plane of the printed G(q); 0: as
+        ``plane="horizontal"``).
+    surface_pole : float or None
+        The sliding surface's triple pole ``a`` [rad/s], in place of the
+        ``surface`` reading: ``(c1, c2, c3) = (a³, 3a², 3a)`` for both
+        sliding-mode laws (``"triple_pole"`` is a = 50^(1/3) ≈ 3.68 rad/s,
+        ``"fast_triple_pole"`` a ≈ 21.0 rad/s); None: the ``surface`` reading.
+    friction_factor : float
+        Multiplies the Coulomb, static and viscous coefficients of
+        ``friction`` (the Stribeck velocity and the smoothing stay), >= 0;
+        0 is no motor friction at all (the plant then integrates as without
+        friction). Needs ``friction`` unless it is 1.
     """
 
     plant_links: str = "point_mass"
@@ -194,8 +216,26 @@ class Assumptions:
     discretization: str = "euler"
     integrator: str | None = None
     start_tolerance: float = 0.0
+    # The verdict maps' continuous unknowns (flexexo.studies.maps), one block: each default
+    # leaves every scenario above exactly as it was.
+    spring_rate: float | None = None
+    gravity_factor: float = 1.0
+    surface_pole: float | None = None
+    friction_factor: float = 1.0
 
     def __post_init__(self):
+        for name, positive, high in (("spring_rate", True, math.inf), ("surface_pole", True, math.inf),
+                                     ("gravity_factor", False, 1.0), ("friction_factor", False, math.inf)):
+            val = getattr(self, name)
+            if positive and val is None:
+                continue  # the reading of spring or surface
+            if (isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val)
+                    or not (val > 0 if positive else val >= 0) or val > high):
+                what = "None or a finite number > 0" if positive else f"a number in [0, {high:g}]"
+                raise ValueError(f"{name}: expected {what}, got {val!r}")
+        if self.friction is None and self.friction_factor != 1.0:
+            raise ValueError(f"friction_factor: expected 1 when friction is None (nothing to "
+                             f"scale), got {self.friction_factor!r}")
         if (isinstance(self.start_tolerance, bool) or not isinstance(self.start_tolerance, (int, float))
                 or not 0.0 <= self.start_tolerance < math.pi / 2):
             raise ValueError(f"start_tolerance: expected an angle in [0, π/2) [rad], got "
@@ -211,11 +251,20 @@ class Assumptions:
         -------
         Params
             :meth:`flexexo.model.params.Params.paper` with ``plant_links``,
-            ``plane`` and ``spring``, each field named in ``plant_factors`` multiplied by
-            its factor.
+            ``plane`` and ``spring``, then ``spring_rate`` and ``gravity_factor``,
+            each field named in ``plant_factors`` multiplied by its factor.
         """
-        p = Params.paper(links=self.plant_links, plane=self.plane, spring=self.spring)
+        p = self._unknowns(Params.paper(links=self.plant_links, plane=self.plane, spring=self.spring))
         return p.replace(**{k: getattr(p, k) * f for k, f in self.plant_factors}) if self.plant_factors else p
+
+    def _unknowns(self, p: Params) -> Params:
+        """``p`` with ``spring_rate`` and ``gravity_factor``; untouched at their defaults."""
+        changes = {}
+        if self.spring_rate is not None:
+            changes.update(K1=float(self.spring_rate), K2=float(self.spring_rate))
+        if self.gravity_factor != 1.0:
+            changes["g"] = p.g * self.gravity_factor
+        return p.replace(**changes) if changes else p
 
     def model(self) -> Params:
         """The controllers' nominal model.
@@ -224,9 +273,11 @@ class Assumptions:
         -------
         Params
             :meth:`flexexo.model.params.Params.paper` with ``model_links``,
-            ``plane`` and ``spring``; ``plant_factors`` never apply to it.
+            ``plane`` and ``spring``, then ``spring_rate`` and ``gravity_factor``;
+            ``plant_factors`` never apply to it.
         """
-        return Params.paper(links=self.model_links, plane=self.plane, spring=self.spring)
+        return self._unknowns(Params.paper(links=self.model_links, plane=self.plane,
+                                           spring=self.spring))
 
     def pid(self) -> PID:
         """Table 2's PID under these assumptions.
@@ -247,10 +298,10 @@ class Assumptions:
         STSMC
             :meth:`flexexo.control.supertwisting.STSMC.paper` on :meth:`model`, with
             sample time ``Ts`` [s], the ``surface`` reading of the surface
-            gains and ``discretization``.
+            gains (or ``surface_pole``'s) and ``discretization``.
         """
-        return STSMC.paper(self.model(), Ts=self.Ts, surface=self.surface,
-                           discretization=self.discretization)
+        return self._pole(STSMC.paper(self.model(), Ts=self.Ts, surface=self.surface,
+                                      discretization=self.discretization))
 
     def istsmc(self, lam: float | None = None) -> ISTSMC:
         """Table 2's ISTSMC under these assumptions.
@@ -265,10 +316,17 @@ class Assumptions:
         ISTSMC
             :meth:`flexexo.control.supertwisting.ISTSMC.paper` on :meth:`model`, with
             sample time ``Ts`` [s], the ``surface`` reading of the surface
-            gains and ``discretization``.
+            gains (or ``surface_pole``'s) and ``discretization``.
         """
-        return ISTSMC.paper(self.model(), Ts=self.Ts, lam=lam, surface=self.surface,
-                            discretization=self.discretization)
+        return self._pole(ISTSMC.paper(self.model(), Ts=self.Ts, lam=lam, surface=self.surface,
+                                       discretization=self.discretization))
+
+    def _pole(self, ctrl):
+        """``ctrl`` with the surface of ``surface_pole``, or as built if it is None."""
+        if self.surface_pole is None:
+            return ctrl
+        a = float(self.surface_pole)
+        return ctrl.replace(c=(a**3, 3.0 * a**2, 3.0 * a))
 
     def controllers(self) -> dict:
         """The three controllers the cases compare, freshly built.
@@ -320,11 +378,21 @@ class Assumptions:
         Returns
         -------
         dict
-            ``sensor`` (``self.sensor`` with ``seed``), ``friction``,
-            ``tau_max`` [N·m] and ``integrator``.
+            ``sensor`` (``self.sensor`` with ``seed``), ``friction`` (scaled by
+            ``friction_factor``), ``tau_max`` [N·m] and ``integrator``.
         """
-        return {"sensor": self.sensor.with_seed(seed), "friction": self.friction,
+        return {"sensor": self.sensor.with_seed(seed), "friction": self._friction(),
                 "tau_max": self.tau_max, "integrator": self.integrator}
+
+    def _friction(self):
+        """``friction`` scaled by ``friction_factor`` (None at 0); as given at 1."""
+        f = self.friction
+        if f is None or self.friction_factor == 1.0:
+            return f
+        if self.friction_factor == 0.0:
+            return None
+        k = float(self.friction_factor)
+        return dataclasses.replace(f, Fc=f.Fc * k, Fs=f.Fs * k, Fv=f.Fv * k)
 
     def replace(self, **changes) -> "Assumptions":
         """A copy with some fields changed.
