@@ -1,0 +1,113 @@
+"""A study of either kind, from one TOML file: a sweep of runs or a verdict map.
+
+``[study] kind`` tells them apart: ``"sweep"`` (the default) is a grid of runs with their
+metrics (:mod:`flexexo.studies.spec`, :mod:`flexexo.studies.sweep`); ``"verdicts"`` is a
+grid of points of two unknowns with the claims judged at each
+(:mod:`flexexo.studies.mapspec`, :mod:`flexexo.studies.maps`). :func:`load_spec` and
+:func:`run_sweep` take either, so that ``python -m flexexo sweep SPEC --out DIR`` runs both.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from flexexo.studies import maps, sweep
+from flexexo.studies.mapspec import KIND, VerdictMapSpec, verdict_spec_from_dict
+from flexexo.studies.spec import StudySpec, spec_from_dict
+
+__all__ = ["load_spec", "run_sweep", "KINDS"]
+
+#: The kinds of study, by ``[study] kind``.
+KINDS = ("sweep", KIND)
+
+
+def _read(path) -> dict:
+    import tomllib  # Python 3.11 and later
+
+    text = Path(path).read_bytes()
+    try:
+        return tomllib.loads(text.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"spec: expected a UTF-8 text file: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"spec: not valid TOML: {exc}") from None
+
+
+def _kind(data: dict) -> str:
+    study = data.get("study")
+    kind = study.get("kind", "sweep") if isinstance(study, dict) else "sweep"
+    if kind not in KINDS:
+        raise ValueError(f"study.kind: expected one of {list(KINDS)}, got {kind!r}")
+    return kind
+
+
+def load_spec(path):
+    """Read and check a study's TOML file, of either kind.
+
+    Parameters
+    ----------
+    path : path-like
+        The spec file (UTF-8 TOML).
+
+    Returns
+    -------
+    StudySpec or VerdictMapSpec
+        :func:`flexexo.studies.spec.spec_from_dict`'s spec for a sweep (``[study] kind``
+        absent or ``"sweep"``), :func:`flexexo.studies.mapspec.verdict_spec_from_dict`'s
+        for ``kind = "verdicts"``.
+
+    Raises
+    ------
+    ValueError
+        If the file is not valid TOML, its kind is unknown, or as the kind's checks,
+        naming the key's path.
+    OSError
+        If the file cannot be read.
+    """
+    data = _read(path)
+    if _kind(data) == KIND:
+        return verdict_spec_from_dict(data)
+    study = {k: v for k, v in data["study"].items() if k != "kind"} if "study" in data else None
+    return spec_from_dict({**data, "study": study} if study is not None else data)
+
+
+def run_sweep(spec, out, *, workers: int = 2, scheduler=None, progress: bool = True,
+              max_chunks: int | None = None):
+    """Run a study of either kind into ``out``, or finish the one there.
+
+    Parameters
+    ----------
+    spec : StudySpec, VerdictMapSpec or path-like
+        The study, or its TOML file (copied to ``out/spec.toml``).
+    out : path-like
+        The output folder (see :func:`flexexo.studies.sweep.run_sweep` and
+        :func:`flexexo.studies.maps.run_map`).
+    workers : int
+        Local worker processes, >= 1.
+    scheduler : str or distributed.Client, optional
+        A sweep's Dask scheduler; a verdict map runs on local processes only.
+    progress : bool
+        Show a progress bar (only where stderr is a terminal).
+    max_chunks : int, optional
+        Stop after writing this many chunks.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The sweep's runs or the map's points written so far.
+
+    Raises
+    ------
+    ValueError
+        As the kind's function; for a verdict map also a ``scheduler``, which it cannot use.
+    """
+    kind = spec.kind if isinstance(spec, VerdictMapSpec) else (
+        "sweep" if isinstance(spec, StudySpec) else _kind(_read(spec)))
+    if kind == KIND:
+        if scheduler is not None:
+            raise ValueError(f"scheduler: a verdict map runs on local processes only, got "
+                             f"{scheduler!r}")
+        return maps.run_map(spec, out, workers=workers, progress=progress, max_chunks=max_chunks)
+    if not isinstance(spec, StudySpec) and "kind" in (_read(spec).get("study") or {}):
+        spec = load_spec(spec)  # the sweep's own reader knows no kind key
+    return sweep.run_sweep(spec, out, workers=workers, scheduler=scheduler, progress=progress,
+                           max_chunks=max_chunks)
