@@ -65,6 +65,10 @@ def test_each_claim_gets_its_extent_range_and_deciders():
     assert rev.deciders == ("spring_rate", "gravity_factor")
     assert track.extent == "nowhere" and track.deciders == ("gravity_factor",)
     assert track.counts["inconclusive"] == 6 and track.counts["not reproduced"] == 5
+    # one plausible point where it fails is enough to make the region a part
+    one_off = {**VERDICTS, "C4-torque": lambda i, j: "partly" if (i, j) == (1, 1) else "reproduced"}
+    torque = claim_regions(_table(plausible=OK, verdicts=one_off))[2]
+    assert torque.claim == "C4-torque" and torque.extent == "part" and torque.held == 10
     none = claim_regions(_table(plausible=np.zeros((3, 4), bool), verdicts=VERDICTS))
     assert {r.extent for r in none} == {"no plausible point"}
 

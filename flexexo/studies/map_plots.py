@@ -149,15 +149,10 @@ def plot_map(table, claims=None, ncols: int = 4, panel: float = 2.6):
             axp.axvline(_index(ax_x, v), color="#1f4e9c", lw=1.2, alpha=0.8)
         for v, _ in paper_y:
             axp.axhline(_index(ax_y, v), color="#1f4e9c", lw=1.2, alpha=0.8)
-        for key, label, x, y in points:
+        for k, (key, label, x, y) in enumerate(points, start=1):
             px, py = _index(ax_x, x), _index(ax_y, y)
-            axp.plot(px, py, "o", ms=6, mfc="white", mec="k", mew=1.2)
-            right = px > 0.6 * (shape[0] - 1)  # label inside the panel
-            top = py > 0.8 * (shape[1] - 1)
-            axp.annotate(label, (px, py), xytext=(-4 if right else 4, -4 if top else 4),
-                         textcoords="offset points", fontsize=6.5, ha="right" if right else "left",
-                         va="top" if top else "bottom",
-                         bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.7))
+            axp.plot(px, py, "o", ms=9, mfc="white", mec="k", mew=1.0, clip_on=False, zorder=4)
+            axp.text(px, py, str(k), ha="center", va="center", fontsize=6, zorder=5)
         axp.set_title(_wrap(claim(cid).text), fontsize=7.5)
         axp.set_xticks(*_ticks(ax_x))
         axp.set_yticks(*_ticks(ax_y))
@@ -174,9 +169,9 @@ def plot_map(table, claims=None, ncols: int = 4, panel: float = 2.6):
                 if (flags[key] == "no").any() and not (flags[key] == "no").all()]
     handles += [Line2D([], [], color="#1f4e9c", lw=1.2, label=f"{t} ({_num(v, u.unit)})")
                 for u, marks in ((ax_x.unknown, paper_x), (ax_y.unknown, paper_y)) for v, t in marks]
-    if points:
-        handles.append(Line2D([], [], marker="o", ls="", mfc="white", mec="k",
-                              label="scorecard columns in this plane"))
+    handles += [Line2D([], [], marker=f"${k}$", ls="", color="k", ms=6,
+                       label=f"scorecard column: {label}")
+                for k, (key, label, x, y) in enumerate(points, start=1)]
     fig.legend(handles=handles, loc="lower center", ncol=min(4, ncols + 1), fontsize=7,
                frameon=False)
     fig.tight_layout(rect=(0, 1.1 / (panel * nrows + 1.2), 1, 1))
@@ -224,7 +219,7 @@ def plot_points(spec, points, case: str = "case4", joint: int = 1):
     for axp, (title, x, y) in zip(axes[0], points):
         for name, r in run_case(case, spec.point(x, y)).items():
             axp.plot(r.t, np.degrees(r.error[:, joint]), lw=0.9, label=f"{name} ({r.status})")
-        axp.set_title(title, fontsize=8)
+        axp.set_title(_wrap(title, 60), fontsize=7.5)
         axp.set_xlabel("t [s]")
         axp.set_ylabel(f"e{joint + 1} [deg]")
         axp.set_yscale("symlog", linthresh=0.1)
