@@ -30,6 +30,9 @@ parts:
   - caption: Deployment
     chapters:
       - file: notebooks/50_export_c
+  - caption: Where each claim holds
+    chapters:
+      - file: notebooks/60_maps
   - caption: Back matter
     chapters:
       - file: book/glossary
