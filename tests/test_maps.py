@@ -154,3 +154,17 @@ def test_the_sweep_command_runs_a_verdict_map(tmp_path, capsys):
     bad.write_text('[study]\nkind = "verdict"\nname = "x"\n')
     assert main(["sweep", str(bad), "--out", str(tmp_path / "out3")]) == 2
     assert "study.kind: expected one of" in capsys.readouterr().err
+
+
+def test_a_sweep_may_say_its_kind(tmp_path):
+    from flexexo.studies import StudySpec, load_spec
+
+    body = '\nname = "k"\ncase = "case4"\nT = 0.2\ncontrollers = ["istsmc"]\n'
+    plain, kinded = tmp_path / "plain.toml", tmp_path / "kinded.toml"
+    plain.write_text("[study]" + body)
+    kinded.write_text('[study]\nkind = "sweep"' + body)
+    assert isinstance(load_spec(kinded), StudySpec) and load_spec(kinded) == load_spec(plain)
+    a = run_sweep(plain, tmp_path / "a", progress=False)
+    b = run_sweep(kinded, tmp_path / "b", progress=False)
+    pd.testing.assert_frame_equal(a, b)
+    assert len(a) == 1 and a["status"].tolist() == ["ok"]

@@ -163,3 +163,13 @@ def test_a_map_spec_is_its_grid_in_order():
 def test_a_bad_map_spec_names_the_key(data, message):
     with pytest.raises(ValueError, match=message):
         verdict_spec_from_dict(data)
+
+
+def test_the_example_verdict_map_is_valid():
+    from pathlib import Path
+
+    from flexexo.studies import load_spec
+
+    spec = load_spec(Path(__file__).resolve().parents[1] / "examples" / "verdicts-pole-Ts.toml")
+    assert spec.kind == "verdicts" and spec.shape == (5, 5)
+    assert spec.claims == ("C1-ISTSMC-track", "C4-ISTSMC-track", "C4-torque")
