@@ -9,9 +9,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexexo.studies.map_plots import plot_map, scorecard_points
+from flexexo.studies.map_plots import plot_map
 from flexexo.studies.map_report import (claim_regions, claims_markdown, example_points, headline,
-                                        map_markdown, uniform_claims, varying_claims)
+                                        map_markdown, scorecard_points, uniform_claims,
+                                        varying_claims)
 from flexexo.studies.mapspec import verdict_spec_from_dict
 
 pd = pytest.importorskip("pandas")

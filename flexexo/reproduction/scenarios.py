@@ -173,7 +173,7 @@ class Assumptions:
         default before the eighth-order steps replaced them (see the
         assumptions chapter).
     spring_rate : float or None
-        Continuous unknowns of the verdict maps (:mod:`flexexo.studies.maps`),
+        Continuous unknowns of the verdict maps (``flexexo.studies.maps``),
         this field and the three below; each default leaves every reading
         above as it is, bit for bit. ``spring_rate``: both springs' rate
         [N·m/rad] for the plant and the controllers' model alike, in place of

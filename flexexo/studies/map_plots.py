@@ -5,8 +5,8 @@ verdict at every grid point (the colours of the book's verdict matrix,
 :data:`flexexo.reproduction.tables.COLOURS`), the implausible region hatched and bounded by
 each plausibility criterion that fails (:data:`flexexo.reproduction.plausibility.PLAUSIBILITY_CRITERIA`),
 the paper's stated conditions as lines (:attr:`flexexo.studies.unknowns.Unknown.paper`) and
-the scorecard's columns that lie in the map's plane as labelled markers
-(:func:`scorecard_points`). :func:`plot_points` draws the runs behind a few points, to
+the scorecard's columns that lie in the map's plane as numbered markers
+(:func:`flexexo.studies.map_report.scorecard_points`). :func:`plot_points` draws the runs behind a few points, to
 check that a point's verdict says what its runs show.
 """
 from __future__ import annotations
@@ -18,12 +18,10 @@ import numpy as np
 from flexexo.reproduction.claims import claim
 from flexexo.reproduction.plausibility import PLAUSIBILITY_CRITERIA
 from flexexo.reproduction.rules import VERDICT_LABELS, VERDICTS
-from flexexo.reproduction.scenarios import SCENARIOS
 from flexexo.reproduction.tables import COLOURS
-from flexexo.studies.map_report import varying_claims
-from flexexo.studies.unknowns import in_plane
+from flexexo.studies.map_report import scorecard_points, varying_claims
 
-__all__ = ["plot_map", "plot_points", "scorecard_points", "CRITERION_STYLES"]
+__all__ = ["plot_map", "plot_points", "CRITERION_STYLES"]
 
 #: How each plausibility criterion's boundary is drawn: ``(line style, label)``.
 CRITERION_STYLES = {"windup_ok": ("-", "spring wind-up"), "torque_ok": ("--", "torque"),
@@ -48,30 +46,6 @@ def _index(axis, value) -> float:
     if not grid[0] - 1e-12 <= s <= grid[-1] + 1e-12:
         return math.nan
     return float(np.interp(s, grid, np.arange(len(grid))))
-
-
-def scorecard_points(spec) -> list:
-    """The scorecard's columns that lie in the map's plane, with their coordinates.
-
-    Parameters
-    ----------
-    spec : VerdictMapSpec
-
-    Returns
-    -------
-    list of (str, str, float, float)
-        ``(scenario key, label, x, y)`` for each scenario of
-        :data:`flexexo.reproduction.scenarios.SCENARIOS` whose assumptions equal the map's
-        base once the map's two unknowns are set back
-        (:func:`flexexo.studies.unknowns.in_plane`), inside the map's ranges.
-    """
-    base, (ax, ay) = spec.base(), spec.axes
-    out = []
-    for s in SCENARIOS:
-        at = in_plane(s.assumptions, base, ax.unknown, ay.unknown)
-        if at is not None and not math.isnan(_index(ax, at[0])) and not math.isnan(_index(ay, at[1])):
-            out.append((s.key, s.label, at[0], at[1]))
-    return out
 
 
 def _num(v: float, unit: str) -> str:

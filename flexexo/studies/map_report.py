@@ -20,7 +20,8 @@ from flexexo.reproduction.rules import VERDICTS
 
 __all__ = ["ClaimRegion", "claim_regions", "region_sentence", "map_markdown", "claims_markdown",
            "headline", "load_maps", "maps_folder", "varying_claims", "uniform_claims",
-           "assumptions_markdown", "example_points", "MAPS_FOLDER", "EXTENTS"]
+           "assumptions_markdown", "example_points", "scorecard_points", "MAPS_FOLDER",
+           "EXTENTS"]
 
 #: Where the book's verdict maps are kept, relative to the repository: ``<name>.toml`` and
 #: beside it the folder ``<name>/`` that :func:`flexexo.studies.maps.run_map` wrote.
@@ -235,6 +236,33 @@ def maps_folder(start=None) -> Path:
     return Path(__file__).resolve().parents[2] / MAPS_FOLDER
 
 
+def scorecard_points(spec) -> list:
+    """The scorecard's columns that lie in a map's plane, with their coordinates.
+
+    Parameters
+    ----------
+    spec : VerdictMapSpec
+
+    Returns
+    -------
+    list of (str, str, float, float)
+        ``(scenario key, label, x, y)`` for each scenario of
+        :data:`flexexo.reproduction.scenarios.SCENARIOS` whose assumptions equal the map's
+        base once the map's two unknowns are set back
+        (:func:`flexexo.studies.unknowns.in_plane`), within the map's ranges.
+    """
+    from flexexo.reproduction.scenarios import SCENARIOS
+    from flexexo.studies.unknowns import in_plane
+
+    base, (ax, ay) = spec.base(), spec.axes
+    out = []
+    for s in SCENARIOS:
+        at = in_plane(s.assumptions, base, ax.unknown, ay.unknown)
+        if at is not None and all(min(a.values) <= v <= max(a.values) for a, v in zip((ax, ay), at)):
+            out.append((s.key, s.label, at[0], at[1]))
+    return out
+
+
 def _scale_text(axis) -> str:
     u, v = axis.unknown, axis.values
     spacing = {"log": "logarithmic", "linear": "linear", "symlog": "logarithmic on both sides of 0"}
@@ -254,7 +282,8 @@ def assumptions_markdown(tables: dict) -> str:
     -------
     str
         One section per map: why its two unknowns share it, the base it is built around,
-        and each unknown with what it stands for, its range and why that range.
+        each unknown with what it stands for, its range and why that range, and the
+        scorecard's columns that lie in its plane.
     """
     from flexexo.reproduction.scenarios import scenario
 
@@ -269,6 +298,10 @@ def assumptions_markdown(tables: dict) -> str:
         for which, axis in zip(("x", "y"), spec.axes):
             u = axis.unknown
             lines.append(f"- {which}: `{u.name}`, {u.what}; {_scale_text(axis)}: {axis.why}.")
+        columns = [f"“{label}” ({_num(x, spec.axes[0].unknown.unit)}, "
+                   f"{_num(y, spec.axes[1].unknown.unit)})" for _, label, x, y in scorecard_points(spec)]
+        lines.append("- the scorecard's columns in this plane: " + (", ".join(columns) if columns
+                     else "none (every column differs from this base in something else)") + ".")
         out.append("\n".join(lines))
     return "\n\n".join(out)
 
