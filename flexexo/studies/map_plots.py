@@ -63,7 +63,7 @@ def _grid(table, column, shape, dtype=object):
     return out
 
 
-def plot_map(table, claims=None, ncols: int = 4, panel: float = 2.6):
+def plot_map(table, claims=None, ncols: int = 3, panel: float = 2.9):
     """Draw a verdict map: one panel per claim.
 
     Parameters
@@ -94,7 +94,8 @@ def plot_map(table, claims=None, ncols: int = 4, panel: float = 2.6):
                          "verdict varies over this map; pass claims to draw uniform ones)")
     (ax_x, ax_y), shape = spec.axes, spec.shape
     nrows = -(-len(claims) // ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(panel * ncols, panel * nrows + 1.2),
+    legend_height = 2.2  # [in]: the verdicts, the criteria, the paper's lines, the columns
+    fig, axes = plt.subplots(nrows, ncols, figsize=(panel * ncols, panel * nrows + legend_height),
                              squeeze=False, sharex=True, sharey=True)
     cmap = ListedColormap([COLOURS[v] for v in VERDICTS])
     ok = _grid(table, "plausible", shape).astype(float)
@@ -126,16 +127,16 @@ def plot_map(table, claims=None, ncols: int = 4, panel: float = 2.6):
         for k, (key, label, x, y) in enumerate(points, start=1):
             px, py = _index(ax_x, x), _index(ax_y, y)
             axp.plot(px, py, "o", ms=9, mfc="white", mec="k", mew=1.0, clip_on=False, zorder=4)
-            axp.text(px, py, str(k), ha="center", va="center", fontsize=6, zorder=5)
-        axp.set_title(_wrap(claim(cid).text), fontsize=7.5)
+            axp.text(px, py, str(k), ha="center", va="center", fontsize=7, zorder=5)
+        axp.set_title(_wrap(claim(cid).text, 36), fontsize=9)
         axp.set_xticks(*_ticks(ax_x))
         axp.set_yticks(*_ticks(ax_y))
-        axp.tick_params(labelsize=6.5)
+        axp.tick_params(labelsize=7.5)
     for axp in axes[-1]:
-        axp.set_xlabel(ax_x.unknown.label, fontsize=7.5)
+        axp.set_xlabel(ax_x.unknown.label, fontsize=8.5)
         axp.tick_params(labelbottom=True)
     for axp in axes[:, 0]:
-        axp.set_ylabel(ax_y.unknown.label, fontsize=7.5)
+        axp.set_ylabel(ax_y.unknown.label, fontsize=8.5)
     handles = [Patch(facecolor=COLOURS[v], edgecolor="0.5", label=VERDICT_LABELS[v]) for v in VERDICTS]
     handles.append(Patch(facecolor="white", edgecolor="k", hatch="////", label="implausible"))
     handles += [Line2D([], [], color="k", ls=style, label=f"fails: {label}")
@@ -146,9 +147,9 @@ def plot_map(table, claims=None, ncols: int = 4, panel: float = 2.6):
     handles += [Line2D([], [], marker=f"${k}$", ls="", color="k", ms=6,
                        label=f"scorecard column: {label}")
                 for k, (key, label, x, y) in enumerate(points, start=1)]
-    fig.legend(handles=handles, loc="lower center", ncol=min(4, ncols + 1), fontsize=7,
+    fig.legend(handles=handles, loc="lower center", ncol=min(3, ncols), fontsize=8.5,
                frameon=False)
-    fig.tight_layout(rect=(0, 1.1 / (panel * nrows + 1.2), 1, 1))
+    fig.tight_layout(rect=(0, legend_height / (panel * nrows + legend_height), 1, 1))
     return fig
 
 
