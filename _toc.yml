@@ -32,6 +32,7 @@ parts:
       - file: notebooks/50_export_c
   - caption: Where each claim holds
     chapters:
+      - file: notebooks/60_maps
       - file: notebooks/62_tuning
   - caption: Back matter
     chapters:
