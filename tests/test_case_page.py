@@ -20,7 +20,7 @@ from flexexo.reproduction.claims import CLAIMS
 from flexexo.reproduction.figures import case_figure, load_runs
 from flexexo.reproduction.matrix import Matrix
 from flexexo.reproduction.rules import VERDICT_LABELS
-from flexexo.reproduction.scenarios import TORQUE_LIMIT
+from flexexo.reproduction.assumptions import TORQUE_LIMIT
 from flexexo.sim.loss import DEFAULT_LOSS
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -18,7 +18,7 @@ import pytest
 
 import flexexo as fx
 from flexexo.sim import sample_graph as sg
-from flexexo.reproduction import scenarios
+from flexexo.reproduction import assumptions, scenarios
 from flexexo.model.dynamics import casadi_function
 from flexexo.sim.sample_graph import integrate_zoh
 
@@ -93,7 +93,7 @@ def test_tableau_has_order_eight():
 
 
 def _held(integrator, n, x0, tau, Ts):
-    fv = np.concatenate([scenarios.PLATFORM_FRICTION.vector()] * 2)
+    fv = np.concatenate([assumptions.PLATFORM_FRICTION.vector()] * 2)
     step = sg.zoh_step(Ts, n, friction=True, integrator=integrator)
     return np.array(step(x0, tau, np.zeros(4), fx.Params.paper().to_vector(), fv)).ravel()
 

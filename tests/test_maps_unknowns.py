@@ -16,8 +16,8 @@ import pytest
 from flexexo.control.sensors import Sensor
 from flexexo.model.params import Params
 from flexexo.paper import surface_gains
-from flexexo.reproduction.scenarios import (AS_DESIGNED, AS_PRINTED, PLATFORM_FRICTION, SCENARIOS,
-                                            Assumptions, scenario)
+from flexexo.reproduction.scenarios import AS_DESIGNED, AS_PRINTED, SCENARIOS, scenario
+from flexexo.reproduction.assumptions import PLATFORM_FRICTION, Assumptions
 from flexexo.studies.mapspec import DEFAULT_CLAIMS, verdict_spec_from_dict
 from flexexo.studies.unknowns import UNKNOWNS, in_plane
 

@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from flexexo.reproduction.scenarios import AS_DESIGNED, GAIN_CONTROLLERS, SCENARIOS
+from flexexo.reproduction.scenarios import AS_DESIGNED, SCENARIOS
+from flexexo.reproduction.assumptions import GAIN_CONTROLLERS
 
 
 def test_no_scenario_carries_gains():

@@ -50,7 +50,7 @@ __all__ = ["Equilibrium", "ScanRow", "READINGS", "EQUILIBRIA", "REDUCER_RATIO",
            "sampled_loop_matrix", "spectral_radius", "scan", "as_table"]
 
 #: Reducer ratio assumed elsewhere in the project (the motor encoders' counts,
-#: :data:`flexexo.reproduction.scenarios.MOTOR_COUNTS`).
+#: :data:`flexexo.reproduction.assumptions.MOTOR_COUNTS`).
 REDUCER_RATIO = 30.0
 
 #: The readings of Table 2's PID that :func:`scan` crosses, axis by axis.

@@ -1,6 +1,7 @@
 """The paper's cases reproduced and judged.
 
-``scenarios`` (the readings of the platform), ``cases`` (how each case runs and
+``assumptions`` (one reading of what the paper leaves open) and ``scenarios`` (the
+named readings: the ladder, the case readings, the sensitivity columns), ``cases`` (how each case runs and
 what it measures), ``numbers`` and ``numbers_file`` (those numbers, typed, and
 ``numbers.json``), ``plausibility``, ``rules`` and ``claims`` (the verdict rules
 and the paper's claims), ``choices`` (the choices that were revised, with the

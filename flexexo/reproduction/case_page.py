@@ -29,7 +29,8 @@ from flexexo.reproduction.figures import case_figure, download_bundle, load_runs
 from flexexo.reproduction.matrix import md_cell
 from flexexo.reproduction.reproduce import BOOK_REPRODUCTION, book_reproduction, load_or_run
 from flexexo.reproduction.rules import fmt
-from flexexo.reproduction.scenarios import AS_DESIGNED, LADDER, TORQUE_LIMIT, scenario
+from flexexo.reproduction.scenarios import AS_DESIGNED, LADDER, scenario
+from flexexo.reproduction.assumptions import TORQUE_LIMIT
 from flexexo.reproduction.tables import joint_numbers_table, numbers_table, verdicts_table
 from flexexo.sim.loss import DEFAULT_LOSS
 

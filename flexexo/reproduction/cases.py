@@ -1,7 +1,7 @@
 """The paper's cases: how each is run, and the numbers each run is reduced to.
 
 :func:`run_case` runs one of :data:`CASES` under a scenario's
-:class:`~flexexo.reproduction.scenarios.Assumptions` (the horizons, the fault
+:class:`~flexexo.reproduction.assumptions.Assumptions` (the horizons, the fault
 and the windows below are the paper's Section 4, or stated choices where it
 is silent); :func:`case_numbers` reduces its runs to the case's typed numbers
 (:mod:`flexexo.reproduction.numbers`), which the claims judge.
@@ -19,7 +19,8 @@ from flexexo.model.dynamics import cancellation_residual
 from flexexo.reproduction.numbers import (Case1Numbers, Case1Run, Case2Numbers, Case2Run,
                                           Case3Numbers, Case4Numbers, Case4Run, RunStatus,
                                           SamplingNumbers, SamplingRun)
-from flexexo.reproduction.scenarios import PARAMETRIC_ERROR, Assumptions, sine_reference, step_reference
+from flexexo.reproduction.scenarios import sine_reference, step_reference
+from flexexo.reproduction.assumptions import PARAMETRIC_ERROR, Assumptions
 from flexexo.sim.disturbances import ActuatorFault, ExternalTorque
 from flexexo.sim.loss import DEFAULT_LOSS, LossCriterion, loss_measures
 from flexexo.sim.simulation import simulate

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from flexexo.reproduction import cases, plausibility, rules, scenarios
+from flexexo.reproduction import assumptions, cases, plausibility, rules, scenarios
 from flexexo.sim import loss
 
 __all__ = ["Choice", "CHOICES", "FIRST_VERDICTS", "SAME_COMMIT", "choices_table"]
@@ -64,7 +64,7 @@ class Choice:
 
 
 _R, _P, _C = "flexexo.reproduction.cases.", "flexexo.reproduction.plausibility.", "flexexo.reproduction.rules."
-_S, _L = "flexexo.reproduction.scenarios.", "flexexo.sim.loss."
+_S, _A, _L = "flexexo.reproduction.scenarios.", "flexexo.reproduction.assumptions.", "flexexo.sim.loss."
 _CRIT = loss.DEFAULT_LOSS
 
 #: The table, by kind.
@@ -138,7 +138,7 @@ CHOICES = (
            "the percentiles of the seeds' values a rule judges",
            "a verdict must hold for nearly every seed, not for their mean", "bd91468",
            _THIS_REVISION),
-    Choice("flexexo.reproduction.scenarios.Assumptions.track_band", scenarios.Assumptions().track_band, "",
+    Choice("flexexo.reproduction.assumptions.Assumptions.track_band", assumptions.Assumptions().track_band, "",
            "band", "'tracks': the error stays within this fraction of the amplitude",
            "the usual 5 % settling band", FIRST_VERDICTS, SAME_COMMIT),
     # Floors
@@ -171,7 +171,7 @@ CHOICES = (
     Choice(_P + "SPEED_LIMIT", round(plausibility.SPEED_LIMIT, 4), "rad/s", "limit",
            "plausibility: the largest motor speed at the reducer output",
            "8000 rpm no-load behind the assumed 30:1 reducer", "98941bb", _AFTER_FIRST),
-    Choice(_S + "TORQUE_LIMIT", scenarios.TORQUE_LIMIT, "N·m", "limit",
+    Choice(_A + "TORQUE_LIMIT", assumptions.TORQUE_LIMIT, "N·m", "limit",
            "the drive's peak torque: simulated from '+ sensing' on, and a plausibility criterion",
            "about 2.4 times the torque that holds the arm horizontal", "98941bb",
            _AFTER_FIRST + "; a plausibility criterion since this revision"),
@@ -180,19 +180,19 @@ CHOICES = (
            "the premise of Case 4's comparisons)", "an error of a tenth of the motion is no "
            "longer tracking it", "98941bb", _AFTER_FIRST),
     # Platform
-    Choice(_S + "JOINT_COUNTS", scenarios.JOINT_COUNTS, "counts/rev", "platform",
+    Choice(_A + "JOINT_COUNTS", assumptions.JOINT_COUNTS, "counts/rev", "platform",
            "the joint encoders", "1024 lines in quadrature", FIRST_VERDICTS, SAME_COMMIT),
-    Choice(_S + "MOTOR_COUNTS", scenarios.MOTOR_COUNTS, "counts/rev", "platform",
+    Choice(_A + "MOTOR_COUNTS", assumptions.MOTOR_COUNTS, "counts/rev", "platform",
            "the motor encoders at the reducer output", "500 lines in quadrature behind 30:1",
            FIRST_VERDICTS, SAME_COMMIT),
-    Choice(_S + "PLATFORM_FRICTION", scenarios.PLATFORM_FRICTION, "", "platform",
+    Choice(_A + "PLATFORM_FRICTION", assumptions.PLATFORM_FRICTION, "", "platform",
            "motor friction unknown to the controllers", "a small planetary gearhead's no-load "
            "friction", FIRST_VERDICTS, SAME_COMMIT),
-    Choice(_S + "PARAMETRIC_ERROR", scenarios.PARAMETRIC_ERROR, "", "platform",
+    Choice(_A + "PARAMETRIC_ERROR", assumptions.PARAMETRIC_ERROR, "", "platform",
            "the plant against Table 1 in '+ parametric error'",
            "a strapped-in limb adds mass; a spring's rate has a tolerance of about 10 %",
            "98941bb", _AFTER_FIRST),
-    Choice(_S + "N_SEEDS", scenarios.N_SEEDS, "", "platform", "seeds per stochastic column",
+    Choice(_A + "N_SEEDS", assumptions.N_SEEDS, "", "platform", "seeds per stochastic column",
            "enough for a 5–95 % range that rests on more than the two extreme seeds",
            "108a6a0", "5 until the ladder's verdicts were seen; 20 in this revision"),
     Choice(_S + "START_TOLERANCE", round(math.degrees(scenarios.START_TOLERANCE), 6), "°",

@@ -176,7 +176,7 @@ def case_figure(out_dir, case: str, key: str, joints=(1,), runs=None, marks=None
     torque_range : float, optional
         The bound of the torque axes [N·m] where the runs have no torque limit;
         by default the assumed drive's peak,
-        :data:`flexexo.reproduction.scenarios.TORQUE_LIMIT`.
+        :data:`flexexo.reproduction.assumptions.TORQUE_LIMIT`.
 
     Returns
     -------
@@ -187,7 +187,7 @@ def case_figure(out_dir, case: str, key: str, joints=(1,), runs=None, marks=None
     """
     import matplotlib.pyplot as plt
 
-    from flexexo.reproduction.scenarios import TORQUE_LIMIT
+    from flexexo.reproduction.assumptions import TORQUE_LIMIT
     from flexexo.sim.plots import plot_runs
 
     joints = list(joints)

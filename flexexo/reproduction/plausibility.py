@@ -15,7 +15,7 @@ import numpy as np
 
 from flexexo.reproduction.cases import TRACKS_FRACTION
 from flexexo.reproduction.numbers import Case4Numbers, Plausibility
-from flexexo.reproduction.scenarios import TORQUE_LIMIT, Assumptions
+from flexexo.reproduction.assumptions import TORQUE_LIMIT, Assumptions
 
 __all__ = ["SPEED_LIMIT", "WINDUP_LIMIT", "NO_RUN_FINISHED", "PLAUSIBILITY_CRITERIA",
            "plausibility", "plausible"]
@@ -32,7 +32,7 @@ def plausibility(all_runs: dict, a: Assumptions, case4: Case4Numbers) -> Plausib
     From every run of a scenario that finished (sampling sweep excluded):
     the largest spring wind-up ``|θ − q|``, commanded torque and motor
     speed, against :data:`WINDUP_LIMIT`, the assumed drive's peak
-    :data:`flexexo.reproduction.scenarios.TORQUE_LIMIT` (whether or not the scenario
+    :data:`flexexo.reproduction.assumptions.TORQUE_LIMIT` (whether or not the scenario
     limits the torque) and :data:`SPEED_LIMIT`; and whether ISTSMC tracks
     Case 4 within :data:`~flexexo.reproduction.cases.TRACKS_FRACTION` of each joint's amplitude (RMS over
     2–20 s). Each is a pass/fail of :data:`PLAUSIBILITY_CRITERIA`.
@@ -95,7 +95,7 @@ NO_RUN_FINISHED = "no run of Cases 1–4 finished"
 
 
 #: The plausibility criteria, each a pass/fail of :func:`plausibility`, with what a failure
-#: says; fixed, with the limits' reasons (:data:`WINDUP_LIMIT`, :data:`flexexo.reproduction.scenarios.TORQUE_LIMIT`,
+#: says; fixed, with the limits' reasons (:data:`WINDUP_LIMIT`, :data:`flexexo.reproduction.assumptions.TORQUE_LIMIT`,
 #: :data:`SPEED_LIMIT`,
 #: :data:`flexexo.reproduction.cases.TRACKS_FRACTION`), before the ladder's base was chosen.
 PLAUSIBILITY_CRITERIA = (

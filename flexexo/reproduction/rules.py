@@ -44,13 +44,13 @@ MIN_EFFECT = 0.05
 #: between them (with one seed, the value itself).
 SPREAD = (5.0, 95.0)
 #: The smallest angle difference an ordering can rest on [deg]: one count of the joint
-#: encoder (4096 counts per revolution, ``flexexo.reproduction.scenarios.JOINT_COUNTS``); the platform
+#: encoder (4096 counts per revolution, ``flexexo.reproduction.assumptions.JOINT_COUNTS``); the platform
 #: could not have shown a smaller one.
 ANGLE_FLOOR = 360.0 / 4096.0
 #: The smallest time difference an ordering can rest on [s]: one sample time of Table 1.
 TIME_FLOOR = 0.01
 #: The drive's torque resolution [N·m]: a 12-bit command over the assumed drive's
-#: ±30 N·m (``flexexo.reproduction.scenarios.TORQUE_LIMIT``). A difference of torque variation below
+#: ±30 N·m (``flexexo.reproduction.assumptions.TORQUE_LIMIT``). A difference of torque variation below
 #: one such step per sample time cannot be seen in a real drive's torque.
 TORQUE_RESOLUTION = 60.0 / 4096.0
 #: The absolute floor of each ordering's measure, in the claim's unit, and why.

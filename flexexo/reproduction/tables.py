@@ -178,7 +178,7 @@ def plausibility_table(numbers: dict, keys) -> str:
     """
     from flexexo.reproduction.cases import TRACKS_FRACTION
     from flexexo.reproduction.plausibility import SPEED_LIMIT, WINDUP_LIMIT, plausible
-    from flexexo.reproduction.scenarios import TORQUE_LIMIT
+    from flexexo.reproduction.assumptions import TORQUE_LIMIT
 
     head = (f"| scenario | largest spring wind-up [rad] (≤ {WINDUP_LIMIT:.3g}) | "
             f"largest commanded torque [N·m] (≤ {TORQUE_LIMIT:g}) | largest motor speed [rad/s] "
@@ -228,7 +228,7 @@ def criteria_table() -> str:
         One row per entry of :data:`flexexo.reproduction.plausibility.PLAUSIBILITY_CRITERIA`.
     """
     from flexexo.reproduction import cases, plausibility
-    from flexexo.reproduction.scenarios import TORQUE_LIMIT
+    from flexexo.reproduction.assumptions import TORQUE_LIMIT
 
     limits = {"windup_ok": ("spring wind-up", f"|θ − q| ≤ {fmt(plausibility.WINDUP_LIMIT)} rad",
                             "half a turn of a torsion spring"),

@@ -6,7 +6,7 @@ in their plant share everything else, so that they go to
 :func:`flexexo.sim.batch.simulate_batch` together (:meth:`Plan.group_key`). Each run's row of
 the results is :class:`Summary` of its result, computed where the run ran.
 
-How a row is built, from the rung's :class:`~flexexo.reproduction.scenarios.Assumptions` ``a``:
+How a row is built, from the rung's :class:`~flexexo.reproduction.assumptions.Assumptions` ``a``:
 
 * plant: ``a.plant()`` with the ``plant.*`` axes' values;
 * controllers' model: ``a.model()`` with the ``model.*`` axes' values and those of the

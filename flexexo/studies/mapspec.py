@@ -54,8 +54,8 @@ from dataclasses import dataclass
 
 from flexexo.control.sensors import Sensor
 from flexexo.reproduction.claims import CLAIMS, claim
-from flexexo.reproduction.scenarios import (JOINT_COUNTS, LADDER, MOTOR_COUNTS, PLATFORM_FRICTION,
-                                            RATE_CANDIDATES, SCENARIOS, Assumptions, scenario)
+from flexexo.reproduction.scenarios import LADDER, RATE_CANDIDATES, SCENARIOS, scenario
+from flexexo.reproduction.assumptions import JOINT_COUNTS, MOTOR_COUNTS, PLATFORM_FRICTION, Assumptions
 from flexexo.studies.spec import _count, _string, _values
 from flexexo.studies.unknowns import UNKNOWNS
 

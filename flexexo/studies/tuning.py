@@ -89,7 +89,7 @@ class Evaluator:
 
     The loop of each case is built once around the rung's plant, sensor, friction, torque
     limit and the case's faults; a candidate is the same loop with the controller that the
-    rung's :class:`~flexexo.reproduction.scenarios.Assumptions` build with its gains
+    rung's :class:`~flexexo.reproduction.assumptions.Assumptions` build with its gains
     (:func:`settings_of`). Candidates run side by side on the batch engine's lanes, each
     giving what :func:`~flexexo.sim.simulation.simulate` gives it alone, bit for bit.
 

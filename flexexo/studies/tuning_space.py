@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexexo.paper import TABLE2
-from flexexo.reproduction.scenarios import TORQUE_LIMIT
+from flexexo.reproduction.assumptions import TORQUE_LIMIT
 
 __all__ = ["Gain", "SPACES", "TUNING_CASES", "TORQUE_WEIGHT", "COST_CAP", "LOST_BASE",
            "LOST_SLOPE", "AT_BOUND", "settings_of", "run_cost"]
@@ -29,7 +29,7 @@ __all__ = ["Gain", "SPACES", "TUNING_CASES", "TORQUE_WEIGHT", "COST_CAP", "LOST_
 #: The cases a tuning may run (Case 3 is Case 4's sines with other λ).
 TUNING_CASES = ("case1", "case2", "case4")
 #: Weight of the torque variation in the cost [deg per N·m/s]: swinging a drive through
-#: its whole ±:data:`~flexexo.reproduction.scenarios.TORQUE_LIMIT` range once a second
+#: its whole ±:data:`~flexexo.reproduction.assumptions.TORQUE_LIMIT` range once a second
 #: costs as much as one degree of mean tracking error.
 TORQUE_WEIGHT = 1.0 / (2.0 * TORQUE_LIMIT)
 #: The largest cost of a finished run: its cost is clipped there (a finished run's torque

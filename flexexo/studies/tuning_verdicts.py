@@ -22,7 +22,8 @@ from flexexo.reproduction.matrix import judge_all
 from flexexo.reproduction.reproduce import run_scenario
 from flexexo.reproduction.rules import VERDICT_LABELS
 from flexexo.reproduction.plausibility import SPEED_LIMIT
-from flexexo.reproduction.scenarios import TORQUE_LIMIT, Scenario, scenario
+from flexexo.reproduction.scenarios import Scenario, scenario
+from flexexo.reproduction.assumptions import TORQUE_LIMIT
 from flexexo.studies.tuning_space import AT_BOUND, SPACES
 
 __all__ = ["COMPARATIVE", "TUNED_KEY", "TunedColumn", "tuned_scenario", "judge_tuned",

@@ -4,7 +4,7 @@ The paper leaves open how stiff the springs are, in which plane the arm moves, h
 sliding surface is, how fine the encoders are, how much friction the motors have, how wrong
 the controllers' model is and how long the sample time may be. Each is one :class:`Unknown`
 of :data:`UNKNOWNS`: how a value of it is set on a scenario's
-:class:`~flexexo.reproduction.scenarios.Assumptions` (:meth:`Unknown.apply`), where a scenario
+:class:`~flexexo.reproduction.assumptions.Assumptions` (:meth:`Unknown.apply`), where a scenario
 lies along it (:meth:`Unknown.coordinate`), and where the paper states it (:attr:`Unknown.paper`).
 
 A scenario of the verdict matrix lies in a map's plane when its assumptions equal the map's
@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 from flexexo.model.params import STANDARD_GRAVITY
 from flexexo.paper import TABLE1, surface_gains
-from flexexo.reproduction.scenarios import JOINT_COUNTS, MOTOR_COUNTS, Assumptions
+from flexexo.reproduction.assumptions import JOINT_COUNTS, MOTOR_COUNTS, Assumptions
 
 __all__ = ["Unknown", "UNKNOWNS", "in_plane", "MASS_PARAMETER", "MOTOR_PER_JOINT_COUNT"]
 
@@ -36,8 +36,8 @@ __all__ = ["Unknown", "UNKNOWNS", "in_plane", "MASS_PARAMETER", "MOTOR_PER_JOINT
 #: (Table 1: 1.1 kg), where a strapped-in limb or a payload adds mass.
 MASS_PARAMETER = "m2"
 #: Motor-side encoder counts per joint-side count on the platform
-#: (:data:`~flexexo.reproduction.scenarios.MOTOR_COUNTS` over
-#: :data:`~flexexo.reproduction.scenarios.JOINT_COUNTS`): the encoder axis keeps this ratio.
+#: (:data:`~flexexo.reproduction.assumptions.MOTOR_COUNTS` over
+#: :data:`~flexexo.reproduction.assumptions.JOINT_COUNTS`): the encoder axis keeps this ratio.
 MOTOR_PER_JOINT_COUNT = MOTOR_COUNTS / JOINT_COUNTS
 
 
@@ -143,7 +143,7 @@ class Unknown:
         Axis label, with the unit.
     unit : str
     fields : tuple of str
-        The :class:`~flexexo.reproduction.scenarios.Assumptions` fields it sets or reads.
+        The :class:`~flexexo.reproduction.assumptions.Assumptions` fields it sets or reads.
     what : str
         What it stands for, in a sentence.
     scale : {"linear", "log", "symlog"}
