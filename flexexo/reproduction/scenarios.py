@@ -91,7 +91,9 @@ class Scenario:
         Short identifier (file names, JSON).
     label : str
         Column heading.
-    kind : {"rung", "reading", "sensitivity", "history"}
+    kind : {"rung", "reading", "sensitivity", "history", "tuned"}
+        ``"tuned"``: a rung with tuned gains, built by ``flexexo.studies.tuning_verdicts``,
+        never one of :data:`SCENARIOS`.
     assumptions : Assumptions
     change : str
         What this column changes from the one it builds on.

@@ -7,7 +7,10 @@ run in chunks on the batch engine, resumably, into Parquet files: :func:`run_swe
 ``mapspec`` (a map as a TOML file of ``kind = "verdicts"``), ``maps`` (the claims judged at
 every point by the scorecard's rules, in resumable chunks: :func:`run_map`, :func:`load_map`),
 ``map_report`` (what the maps say, in words) and ``map_plots`` (the maps drawn). ``study``
-takes a file of either kind (:func:`load_spec`, :func:`run_sweep`). Pandas and pyarrow are
+takes a file of either kind (:func:`load_spec`, :func:`run_sweep`). The fair comparison:
+``tuning_space`` (each controller's search space and the cost), ``tuning_spec`` (its TOML
+file), ``tuning`` (differential evolution on batched runs) and ``tuning_verdicts`` (the
+claims judged with the tuned gains). Pandas and pyarrow are
 needed to run or load a study (``pip install 'flexexo[studies]'``), not to import this layer.
 """
 from flexexo.studies.spec import Axis, Metrics, StudySpec, spec_from_dict
