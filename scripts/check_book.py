@@ -226,9 +226,13 @@ def _docname(root: Path, page: Path) -> str:
     return page.relative_to(root).with_suffix("").as_posix()
 
 
-def check(html_dir: str, executed_dir=None) -> list[str]:
+def check(html_dir: str, executed_dir=None, claim_ids=None, symbols=None) -> list[str]:
+    """The static checks of a built book; ``claim_ids`` (the ids no page may show) and
+    ``symbols`` (verdict -> its table symbol) default to the package's."""
     root = Path(html_dir)
     executed_dir = Path(executed_dir) if executed_dir else executed_dir_of(root)
+    claim_ids = _claim_ids() if claim_ids is None else list(claim_ids)
+    symbols = _verdict_symbols() if symbols is None else dict(symbols)
     problems, math_pages = [], 0
     pages = sorted(root.rglob("*.html"))
     if not pages:
@@ -255,6 +259,11 @@ def check(html_dir: str, executed_dir=None) -> list[str]:
             continue
         problems += _output_problems(rel, parse_page(page))
         problems += _figure_problems(root, executed_dir, page)
+        doc = _docname(root, page)
+        text = page_text(page)
+        problems += glue_problems(rel, executed_dir, doc, text)
+        if doc not in TEXT_SKIP:
+            problems += text_problems(rel, text, claim_ids, symbols)
     if math_pages == 0:
         problems.append("no page renders math with the local MathJax")
     return problems
@@ -304,6 +313,260 @@ def _figure_problems(root: Path, executed_dir: Path, page: Path) -> list[str]:
     return []
 
 
+# --------------------------------------------------------------------------- the pages' text
+
+#: Pages whose text is not the book's prose: the API reference names claims by id on purpose.
+TEXT_SKIP = {"book/api", "genindex", "py-modindex", "search"}
+#: Symbols of the tables that a reader must find explained on the same page: the verdicts'
+#: (flexexo.reproduction.rules.VERDICT_LABELS) and the marks beside them.
+MARKS = ("↑", "†", "⚠")
+#: Bookkeeping that belongs in the repository, not on a page of the book.
+BOOKKEEPING = (
+    (re.compile(r"\bsnapshot\b", re.I), "a comparison with the verdict snapshot"),
+    (re.compile(r"\b\d+ [a-z]{3,}\(s\)(?= [a-z])", re.I), "a machine-written count"),
+    (re.compile(r"\b(?:verdicts?|cells?) (?:differ|changed) from\b", re.I), "a comparison with a stored copy"),
+    (re.compile(r"\brevision (?:no\.?|number|#)?\s*\d+\b", re.I), "a revision counter"),
+)
+_MATH_SRC = re.compile(r"\$\$.*?\$\$|\$[^$\n]+\$|```.*?```|:::.*?:::|`[^`\n]*`|\{[\w:]+\}`[^`]*`"
+                       r"|\]\([^)]*\)|^\([\w-]+\)=\s*$|<[^>]+>", re.S | re.M)
+_DECIMAL = re.compile(r"(?<![\w.^_])-?\d+\.\d+(?![\w.])")
+# "Theorem 3.4", "Section 2.2", "Eq. (12)": numbers that name, not measure
+_NAMED = re.compile(r"\b(?:Eqs?\.|Equations?|Tables?|Figures?|Figs?\.|Sections?|Cases?|Lemmas?|"
+                    r"Theorems?|Remarks?|Definitions?|Assumptions?|Chapters?|Parts?|version)\s*\(?\d+(?:\.\d+)*")
+# what Sphinx's smart quotes make of a pasted text
+_SMART = str.maketrans({"’": "'", "‘": "'", "“": '"', "”": '"'})
+_GLUE_TEXT = re.compile(r"\{glue(?::text)?\}`([^`]+)`")
+_UNIT = r"(ms|s|%|°|rad/s|rad|N·m/s|N·m|Hz|deg)"
+_WITH_UNIT = re.compile(r"(?<![\w.])(-?\d+\.\d+)\s*" + _UNIT + r"(?![\w/·])")
+_UNIT_AFTER = re.compile(r"\s*" + _UNIT + r"(?![\w/·])")
+
+
+class _Text(HTMLParser):
+    """The text of a page's article, as the reader sees it: prose, table cells, tooltips,
+    and the values myst-nb pasted from glue (``pasted-text``); code inputs left out."""
+
+    def __init__(self):
+        super().__init__(convert_charrefs=True)
+        self.prose, self.cells, self.heads, self.titles, self.pasted = [], [], [], [], []
+        self._stack = []  # (tag, flags)
+
+    def _flags(self):
+        return self._stack[-1][1] if self._stack else {}
+
+    def handle_starttag(self, tag, attrs):
+        a, f = dict(attrs), dict(self._flags())
+        classes = set((a.get("class") or "").split())
+        if tag == "article" or "bd-article" in classes:
+            f["article"] = True
+        if tag in ("script", "style") or "cell_input" in classes or "headerlink" in classes:
+            f["skip"] = True
+        if f.get("article") and not f.get("skip") and a.get("title"):
+            self.titles.append(a["title"])
+        if tag in ("td", "th"):
+            f["cell"] = []
+            (self.cells if tag == "td" else self.heads).append(f["cell"])
+        if "pasted-text" in classes:
+            f["pasted"] = []
+            self.pasted.append(f["pasted"])
+        if tag not in _VOID:
+            self._stack.append((tag, f))
+
+    def handle_endtag(self, tag):
+        for i in range(len(self._stack) - 1, -1, -1):
+            if self._stack[i][0] == tag:
+                del self._stack[i:]
+                return
+
+    def handle_data(self, data):
+        f = self._flags()
+        if not f.get("article") or f.get("skip"):
+            return
+        (f["cell"] if "cell" in f else self.prose).append(data)
+        if "pasted" in f:
+            f["pasted"].append(data)
+
+    def texts(self):
+        join = lambda parts: " ".join("".join(parts).split())  # noqa: E731
+        return {"prose": join(self.prose), "cells": [join(c) for c in self.cells],
+                "heads": [join(c) for c in self.heads], "titles": [" ".join(t.split()) for t in self.titles],
+                "pasted": [join(p) for p in self.pasted]}
+
+
+def page_text(path) -> dict:
+    """What a reader sees of a page: ``prose`` (outside table cells), ``cells`` (each ``<td>``),
+    ``heads`` (each ``<th>``), ``titles`` (tooltips) and ``pasted`` (each glued value shown)."""
+    parser = _Text()
+    parser.feed(Path(path).read_text(encoding="utf-8"))
+    parser.close()
+    return parser.texts()
+
+
+def _verdict_symbols():
+    from flexexo.reproduction.rules import VERDICT_LABELS
+
+    return {v: label.split(" ", 1)[0] for v, label in VERDICT_LABELS.items() if v != "see row"}
+
+
+def _claim_ids():
+    from flexexo.reproduction.claims import CLAIMS
+
+    return [c.id for c in CLAIMS]
+
+
+def text_problems(rel, text: dict, claim_ids, symbols) -> list[str]:
+    """A page's claim ids, bookkeeping and table symbols without a legend.
+
+    ``symbols`` maps each verdict to its table symbol; a verdict's symbol counts as used
+    where a cell starts with it (followed by nothing, a space, a digit or †), and as
+    explained where, outside the table cells, it is followed by a word ("✔ reproduced";
+    for "?" the verdict's own word, "? inconclusive"). The marks ↑ † ⚠ count as explained
+    where they appear outside the cells at all."""
+    problems = []
+    everything = [text["prose"]] + text["cells"] + text["heads"] + text["titles"]
+    for cid in claim_ids:
+        pat = re.compile(r"(?<![\w-])" + re.escape(cid) + r"(?![\w-])")
+        if any(pat.search(t) for t in everything):
+            problems.append(f"{rel}: shows the claim id {cid!r} (pages name claims by their text)")
+    for pat, what in BOOKKEEPING:
+        for t in everything:
+            m = pat.search(t)
+            if m:
+                problems.append(f"{rel}: shows bookkeeping ({what}): {_around(t, m)!r}")
+                break
+    outside = " ".join([text["prose"]] + text["heads"])
+    for verdict, sym in symbols.items():
+        used = any(c.startswith(sym) and (len(c) == len(sym) or c[len(sym)] in " †" or c[len(sym)].isdigit())
+                   or c.startswith("↑ " + sym) for c in text["cells"])
+        # a legend writes the symbol and then what it means ("✔ reproduced", "✔ holds"); a
+        # question mark in prose ends a question, so "?" needs its verdict's word
+        said = (f"{sym} {verdict}" in outside if sym == "?"
+                else re.search(re.escape(sym) + r"\s*[^\W\d_]", outside) is not None)
+        if used and not said:
+            problems.append(f"{rel}: its tables show {sym} but no legend on the page says "
+                            f"'{sym} {verdict}' or what else it means")
+    for sym in MARKS:
+        if any(sym in c for c in text["cells"]) and sym not in outside:
+            problems.append(f"{rel}: its tables show {sym} but the page never explains it")
+    return problems
+
+
+def _around(text, m, width=40) -> str:
+    return text[max(0, m.start() - width): m.end() + width].strip()
+
+
+def _plain(value: str, fmt: str) -> str:
+    """A glued text/plain value as ``{glue:text}`` pastes it (myst-nb's format_plain_text)."""
+    from ast import literal_eval
+
+    try:
+        val = literal_eval(value)
+    except (SyntaxError, ValueError):
+        val = value
+    if fmt == "":
+        return str(val)
+    kind = fmt[-1]
+    if kind == "s":
+        val = str(val)
+    elif kind in "bcdoxX":
+        val = int(val)
+    elif kind in "eEfFgGn%":
+        val = float(val)
+    return format(val, fmt)
+
+
+def glued_texts(executed_dir, docname, source: str) -> list:
+    """``(key, text, unit)`` of every glued value the MyST ``source`` of page ``docname``
+    pastes with ``{glue:text}`` or ``{glue}`` (text values only), as myst-nb renders it,
+    with the unit the prose writes after it ("" if none)."""
+    stores, out = {}, []
+    for role in _GLUE_TEXT.finditer(source):
+        ref = role.group(1).strip()
+        unit = _UNIT_AFTER.match(source, role.end())
+        parts = ref.rsplit(":", 1)   # as myst-nb reads the role: key[:format]
+        key, fmt = (parts[0], parts[1]) if len(parts) == 2 else (parts[0], "s")
+        doc = docname
+        if "::" in key:
+            path, key = key.split("::", 1)
+            doc = posixpath.splitext(posixpath.normpath(posixpath.join(posixpath.dirname(docname), path)))[0]
+        if doc not in stores:
+            stores[doc] = glue_store(executed_dir, doc)
+        data = stores[doc].get(key, {})
+        if "text/plain" in data and _shown_mime(data) == "text/plain":
+            plain = data["text/plain"]
+            out.append((key, _plain("".join(plain) if isinstance(plain, list) else plain, fmt),
+                        unit.group(1) if unit else ""))
+    return out
+
+
+def _decimals(s: str) -> int:
+    return len(s.split(".", 1)[1]) if "." in s else 0
+
+
+def typed_numbers(prose_source: str) -> list:
+    """The decimal numbers typed in MyST prose, outside math, code, roles, links and labels."""
+    return _DECIMAL.findall(_NAMED.sub(" ", _MATH_SRC.sub(" ", prose_source)))
+
+
+def shown_with_units(text: str) -> list:
+    """``(number, unit)`` of every decimal number a page shows followed by a unit."""
+    return _WITH_UNIT.findall(text)
+
+
+def contradictions(typed, glued: list) -> list:
+    """The numbers of ``typed`` that a glued number contradicts.
+
+    A number and a glued text's number are taken for the same quantity when they lie
+    within one unit of the coarser one's last digit and within 5 % of each other; they
+    contradict when the more precise one does not round to the other (0.31 beside a
+    glued 0.32; 0.314 beside a glued 0.3142 agrees). ``glued`` holds ``(key, text)``.
+    Returns ``(number, glued key, glued text)``."""
+    values = [(k, t, m) for k, t in glued for m in _DECIMAL.findall(t)]
+    exact = {m for _, _, m in values}
+    out = []
+    for x in typed:
+        if x in exact or float(x) in {float(m) for m in exact}:
+            continue
+        for key, text, g in values:
+            fx_, fg = float(x), float(g)
+            d = min(_decimals(x), _decimals(g))
+            near = abs(fx_ - fg) <= 10.0 ** -d + 1e-12 and abs(fx_ - fg) <= 0.05 * max(abs(fx_), abs(fg))
+            fine, coarse = (x, g) if _decimals(x) >= _decimals(g) else (g, x)
+            if near and round(float(fine), _decimals(coarse)) != float(coarse):
+                out.append((x, key, text))
+                break
+    return out
+
+
+def glue_problems(rel, executed_dir, docname, text: dict) -> list[str]:
+    """Every glued text value a page pastes is on it exactly as glued, and nothing on the
+    page contradicts one of them (:func:`contradictions`): no number typed in its prose,
+    and no number it shows with the unit the prose gives the glued one (a printed
+    "t = 0.32 s" beside a glued "0.31 s")."""
+    nb = _load_json(Path(executed_dir) / f"{docname}.ipynb")
+    if nb is None:
+        return []
+    source = "\n".join("".join(c.get("source", "")) for c in nb.get("cells", [])
+                       if c.get("cell_type") == "markdown")
+    glued = glued_texts(executed_dir, docname, source)
+    problems, shown = [], [t.translate(_SMART) for t in text["pasted"]]
+    for key, want, _ in glued:
+        want = " ".join(want.split()).replace("---", "—").replace("--", "–").replace("...", "…")
+        if want.translate(_SMART) in shown:
+            want = want.translate(_SMART)
+            shown.remove(want)
+        else:
+            problems.append(f"{rel}: the glued value {key!r} = {want!r} is not on the page as glued")
+    pairs = [(k, t) for k, t, _ in glued]
+    for x, key, g in contradictions(typed_numbers(source), pairs):
+        problems.append(f"{rel}: the prose says {x} where the glued {key!r} shows {g!r}")
+    seen, typed = " ".join([text["prose"]] + text["cells"]), set(typed_numbers(source))
+    for unit in sorted({u for _, _, u in glued if u}):
+        numbers = [x for x, u in shown_with_units(seen) if u == unit and x not in typed]
+        for x, key, g in contradictions(numbers, [(k, t) for k, t, u in glued if u == unit]):
+            problems.append(f"{rel}: it shows {x} {unit} where the glued {key!r} shows {g} {unit}")
+    return problems
+
+
 # --------------------------------------------------------------------------- browser
 
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -334,6 +597,7 @@ def browser_missing():
 
 _PAGE_JS = r"""
 const done = arguments[arguments.length - 1];
+const spec = (arguments.length > 1 && arguments[0]) || {symbols: {}, rest: '↑', seeRow: 'see row'};
 (async () => {
   const out = {url: location.href};
   const mj = window.MathJax;
@@ -356,6 +620,47 @@ const done = arguments[arguments.length - 1];
   })));
   out.images = [...document.images].map(i => ({src: i.getAttribute('src') || '', url: i.currentSrc || i.src,
                                               width: i.naturalWidth}));
+  // Nothing wider than its column: the page, and every table, formula, figure and image
+  // (code blocks may scroll). Closed dropdowns are opened first, so that what they hold is
+  // measured too.
+  document.querySelectorAll('details').forEach(d => { d.open = true; });
+  await new Promise(r => requestAnimationFrame(() => setTimeout(r, 0)));
+  const col = document.querySelector('article.bd-article') || document.querySelector('main') || document.body;
+  const right = col.getBoundingClientRect().right;
+  const what = el => el.tagName.toLowerCase() + (el.id ? '#' + el.id : '') + ' "'
+      + (el.textContent || el.getAttribute('alt') || el.getAttribute('src') || '')
+          .replace(/\s+/g, ' ').trim().slice(0, 60) + '"';
+  const html = document.documentElement;
+  out.page = {scroll: html.scrollWidth, client: html.clientWidth};
+  out.wide = [];
+  for (const el of col.querySelectorAll('table, mjx-container, div.math, figure, img')) {
+    if (el.closest('pre, div.highlight, div.cell_input')) continue;
+    const box = el.getBoundingClientRect();
+    if (!box.width) continue;                      // not displayed
+    // inline math is measured by its box alone: MathJax's glyphs overhang an inline box
+    const inline = el.tagName === 'MJX-CONTAINER' && el.getAttribute('display') !== 'true';
+    const scrolls = !inline && el.clientWidth > 0 && el.scrollWidth > el.clientWidth + 2;
+    const past = box.right > right + 2;
+    if (scrolls || past) out.wide.push({what: what(el), scroll: el.scrollWidth, client: el.clientWidth,
+                                        width: Math.round(box.width), past: Math.round(box.right - right)});
+  }
+  // Every cell that shows a verdict (its text starts with a verdict's symbol, alone or with
+  // its word, a seed count or a dagger; "↑" first for an abstract row): its classes and colour.
+  out.verdictCells = [];
+  for (const td of col.querySelectorAll('td')) {
+    let t = td.textContent.replace(/\s+/g, ' ').trim();
+    const rests = t.startsWith(spec.rest);
+    if (rests) t = t.slice(spec.rest.length).trim();
+    let verdict = null;
+    if (rests && t.startsWith(spec.seeRow)) verdict = spec.seeRow;
+    else if (t && spec.symbols[[...t][0]] !== undefined) {
+      const sym = [...t][0], next = t.slice(sym.length, sym.length + 1);
+      if (next === '' || next === ' ' || next === '†' || /[0-9]/.test(next)) verdict = spec.symbols[sym];
+    }
+    if (verdict === null) continue;
+    out.verdictCells.push({verdict, rests, text: t.slice(0, 40), classes: td.className,
+                           colour: getComputedStyle(td).backgroundColor});
+  }
   const vm = document.getElementById('verdict-matrix');
   out.verdict = vm ? [...vm.querySelectorAll('a[href]')]
       .map(a => ({href: a.getAttribute('href'), url: a.href})) : null;
@@ -387,15 +692,27 @@ def _start_browser(user_data_dir):
     return drv
 
 
-def browse(html_dir, executed_dir=None, landing=None, pages=None, timeout=30.0, timings=None) -> list[str]:
+def browse(html_dir, executed_dir=None, landing=None, pages=None, timeout=30.0, timings=None,
+           symbols=None) -> list[str]:
     """Open every page of a built book in headless Chromium; return the problems.
 
     ``landing`` (a path relative to ``html_dir``) must carry ``#verdict-matrix``;
     by default it is where ``index.html`` redirects. ``pages`` restricts the
     pages opened (paths relative to ``html_dir``). ``timings``, a dict, receives
-    the seconds spent per page. One browser serves all pages; local storage is
-    cleared after each, so that every page is seen as by a first-time visitor."""
+    the seconds spent per page. ``symbols`` maps each verdict to its table symbol
+    (by default the package's). One browser serves all pages; local storage is
+    cleared after each, so that every page is seen as by a first-time visitor.
+
+    Besides what the module's docstring lists: at 1280 px, no page scrolls sideways
+    and no table, formula, figure or image is wider than the article's column or
+    scrolls inside it (code blocks may); every cell that shows a verdict carries the
+    classes ``verdict-<verdict>`` (and ``verdict-rests`` for an abstract row), each
+    verdict has one background colour on every page, and no two verdicts share one."""
     from selenium.common.exceptions import WebDriverException
+
+    symbols = _verdict_symbols() if symbols is None else dict(symbols)
+    spec = {"symbols": {sym: v for v, sym in symbols.items()}, "rest": "↑", "seeRow": "see row"}
+    colours = {}   # (verdict, rests) -> {colour: first page}
 
     root = Path(html_dir).resolve()
     executed_dir = Path(executed_dir) if executed_dir else executed_dir_of(root)
@@ -424,7 +741,7 @@ def browse(html_dir, executed_dir=None, landing=None, pages=None, timeout=30.0, 
                 rel = page.relative_to(root).as_posix()
                 t0 = time.perf_counter()
                 try:
-                    found, at = _visit(drv, page, timeout)
+                    found, at = _visit(drv, page, timeout, spec)
                 except WebDriverException as exc:
                     problems.append(f"{rel}: the browser failed: {exc.msg or exc}")
                     continue
@@ -436,6 +753,8 @@ def browse(html_dir, executed_dir=None, landing=None, pages=None, timeout=30.0, 
                     continue
                 state, final = at
                 problems += [f"{rel}: {p}" for p in _judge(root, executed_dir, final, state)]
+                problems += [f"{rel}: {p}" for p in _width_problems(state)]
+                problems += [f"{rel}: {p}" for p in _verdict_cell_problems(state, rel, colours)]
                 if landing_path is not None and final == landing_path:
                     landed = True
                     problems += [f"{rel}: {p}" for p in _verdict_problems(root, final, state, ids_of)]
@@ -443,10 +762,54 @@ def browse(html_dir, executed_dir=None, landing=None, pages=None, timeout=30.0, 
             drv.quit()
     if landing_path is not None and landing_path.is_file() and not landed:
         problems.append(f"{landing}: the landing page was not opened")
+    return problems + _colour_problems(colours)
+
+
+def _width_problems(state) -> list[str]:
+    problems = []
+    page = state.get("page") or {}
+    if page and page["scroll"] > page["client"] + 1:
+        problems.append(f"the page scrolls sideways: {page['scroll']} px of content in a "
+                        f"{page['client']} px window")
+    for w in state.get("wide", []):
+        if w["scroll"] > w["client"] + 1 and w["client"] > 0:
+            problems.append(f"{w['what']} is wider than its column: {w['scroll']} px of content "
+                            f"in {w['client']} px, behind a sideways scroll")
+        else:
+            problems.append(f"{w['what']} is wider than its column: {w['width']} px wide, "
+                            f"{w['past']} px past the column's edge")
     return problems
 
 
-def _visit(drv, page, timeout):
+def _verdict_cell_problems(state, rel, colours) -> list[str]:
+    problems = []
+    for cell in state.get("verdictCells", []):
+        want = ["verdict-" + cell["verdict"].replace(" ", "-")] + (["verdict-rests"] if cell["rests"] else [])
+        missing = [c for c in want if c not in cell["classes"].split()]
+        if missing:
+            problems.append(f"a cell showing {cell['text']!r} lacks the class {' '.join(missing)}")
+        colours.setdefault((cell["verdict"], cell["rests"]), {}).setdefault(cell["colour"], rel)
+    return problems
+
+
+def _colour_problems(colours) -> list[str]:
+    problems, owner = [], {}
+    for (verdict, rests), seen in sorted(colours.items()):
+        what = ("an abstract row's " if rests else "") + repr(verdict)
+        if len(seen) > 1:
+            problems.append(f"{what} has {len(seen)} colours: "
+                            + "; ".join(f"{c} on {page}" for c, page in seen.items()))
+        for colour, page in seen.items():
+            if colour in ("transparent", "rgba(0, 0, 0, 0)"):
+                problems.append(f"{page}: {what} is not coloured")
+            elif not rests and verdict != "see row":
+                if colour in owner and owner[colour] != verdict:
+                    problems.append(f"{what} and {owner[colour]!r} share the colour {colour}")
+                owner.setdefault(colour, verdict)
+    return problems
+
+
+def _visit(drv, page, timeout, spec=None):
     """Load one page (following a redirect) as a first-time visitor; return its
     problems and (the page's state, the path finally shown), or None."""
     from selenium.common.exceptions import TimeoutException
@@ -463,7 +826,7 @@ def _visit(drv, page, timeout):
             return [f"does not redirect to {refresh} (stays at {drv.current_url})"], None
         WebDriverWait(drv, timeout).until(
             lambda d: d.execute_script("return document.readyState") == "complete")
-    state = drv.execute_async_script(_PAGE_JS)
+    state = drv.execute_async_script(_PAGE_JS, spec)
     for entry in drv.get_log("browser"):
         if entry.get("level") == "SEVERE":
             problems.append(f"console error: {entry.get('message', '')[:300]}")

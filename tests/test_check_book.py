@@ -384,3 +384,177 @@ def test_the_browser_checks_the_verdict_matrix_links(tmp_path, cb):
     assert problems[1] == ("book/intro.html: verdict-matrix link ../notebooks/a.html#no-such-anchor: "
                            "no anchor #no-such-anchor in notebooks/a.html")
     assert problems[2] == "book/intro.html: verdict-matrix links outside the book: https://example.org/"
+
+
+# ------------------------------------------------------------------ widths at 1280 px
+
+WIDE = "x" * 400   # some 3000 px of text on one line
+
+
+def test_the_browser_fails_what_is_wider_than_its_column(tmp_path, cb):
+    """At 1280 px: a table, an image or a formula wider than the article's column, or a table
+    that scrolls inside it, fails; so does a page that scrolls sideways. Code may scroll."""
+    need_browser(cb)
+    head = mathjax_head()
+    scroll = "display:block;max-width:100%;overflow-x:auto"
+    code_block = f'<div class="highlight"><pre style="overflow-x:auto">{WIDE}</pre></div>'
+    pages = {
+        "notebooks/fits.html": page("<table><tr><td>a</td><td>b</td></tr></table>" + code_block
+                                    + '<p><span class="math notranslate nohighlight">\\(x^2\\)</span></p>',
+                                    head=head),
+        "notebooks/scrolls.html": page(f'<table style="{scroll}"><tr><td style="white-space:nowrap">'
+                                       f"{WIDE}</td></tr></table>"),
+        "notebooks/overflows.html": page(f'<table><tr><td style="white-space:nowrap">{WIDE}</td></tr></table>'),
+        "notebooks/image.html": page(f'<img alt="big" style="width:3000px" src="../_images/{PNG_NAME}" />'),
+        "notebooks/formula.html": page('<div class="math notranslate nohighlight">\\['
+                                       + " + ".join(f"x_{{{i}}}" for i in range(300)) + "\\]</div>",
+                                       head=head),
+    }
+    html = make_book(tmp_path, pages, math_page=False)
+    problems = cb.browse(html, pages=list(pages))
+    mine = lambda rel: [p for p in problems if p.startswith(rel + ": ")]  # noqa: E731
+    assert mine("notebooks/fits.html") == []
+    assert any("table" in p and "behind a sideways scroll" in p for p in mine("notebooks/scrolls.html")), problems
+    over = mine("notebooks/overflows.html")
+    assert any("table" in p and "past the column's edge" in p for p in over), over
+    assert any("the page scrolls sideways" in p for p in over), over
+    assert any(p.startswith("notebooks/image.html: img") and "wider than its column" in p
+               for p in mine("notebooks/image.html")), problems
+    assert any(("mjx-container" in p or "div" in p) and "wider than its column" in p
+               for p in mine("notebooks/formula.html")), problems
+
+
+# ------------------------------------------------------------------ verdict cells
+
+SYMBOLS = {"reproduced": "✔", "partly": "◐", "inconclusive": "?", "not reproduced": "✘",
+           "not testable": "⊘"}
+
+
+def verdict_td(text, verdict=None, colour="#c8e6c9", rests=False):
+    classes = "" if verdict is None else f' class="verdict verdict-{verdict.replace(" ", "-")}' + (
+        ' verdict-rests"' if rests else '"')
+    return f'<td{classes} style="background:{colour}">{text}</td>'
+
+
+def test_the_browser_fails_a_verdict_cell_without_its_class_or_colour(tmp_path, cb):
+    """Every cell showing a verdict carries its verdict's class; a verdict has one colour on
+    every page, and two verdicts never share one."""
+    need_browser(cb)
+    good = page("<table><tr>" + verdict_td("✔ reproduced", "reproduced")
+                + verdict_td("? <small>3/20</small>", "inconclusive", "#c9dcf6")
+                + verdict_td("↑ ✔", "reproduced", "#eeeeee", rests=True)
+                + "<td>2.5 s</td><td>–</td></tr></table>")
+    html = make_book(tmp_path, {"notebooks/good.html": good}, math_page=False)
+    assert cb.browse(html, pages=["notebooks/good.html"], symbols=SYMBOLS) == []
+
+    pages = {
+        "notebooks/good.html": good,
+        "notebooks/unmarked.html": page("<table><tr>" + verdict_td("⊘ not testable", colour="#e2e2e2")
+                                        + "</tr></table>"),
+        "notebooks/recoloured.html": page("<table><tr>" + verdict_td("✔", "reproduced", "#ff0000")
+                                          + "</tr></table>"),
+        "notebooks/shared.html": page("<table><tr>" + verdict_td("✘ not reproduced", "not reproduced",
+                                                                 "#c9dcf6") + "</tr></table>"),
+    }
+    html = make_book(tmp_path / "bad", pages, math_page=False)
+    problems = cb.browse(html, pages=list(pages), symbols=SYMBOLS)
+    assert any(p.startswith("notebooks/unmarked.html: a cell showing '⊘ not testable' lacks the class "
+                            "verdict-not-testable") for p in problems), problems
+    assert any(p.startswith("'reproduced' has 2 colours") and "notebooks/recoloured.html" in p
+               for p in problems), problems
+    assert any("'not reproduced' and 'inconclusive' share the colour" in p
+               or "'inconclusive' and 'not reproduced' share the colour" in p for p in problems), problems
+
+
+# ------------------------------------------------------------------ claim ids, bookkeeping, legends
+
+IDS = ["C1-faster", "C4-torque"]
+
+
+def test_a_page_showing_a_claim_id_or_bookkeeping_fails(tmp_path, cb):
+    pages = {
+        "notebooks/a.html": page("<p>The claim C1-faster holds.</p>"),
+        "notebooks/b.html": page('<table><tr><td><span title="rests on C4-torque">↑</span></td></tr></table>'
+                                 "<p>↑ an abstract row.</p>"),
+        "notebooks/c.html": page(output_html("stream", "0 verdict(s) differ from the snapshot\n")),
+        "notebooks/d.html": page("<p>Claims such as C1-fasterly or XC1-faster are other words.</p>"),
+        "book/api.html": page("<p>flexexo ids: C1-faster</p>"),
+    }
+    html = make_book(tmp_path, pages)
+    problems = cb.check(str(html), claim_ids=IDS, symbols=SYMBOLS)
+    assert "notebooks/a.html: shows the claim id 'C1-faster' (pages name claims by their text)" in problems
+    assert "notebooks/b.html: shows the claim id 'C4-torque' (pages name claims by their text)" in problems
+    assert any(p.startswith("notebooks/c.html: shows bookkeeping") for p in problems), problems
+    assert not [p for p in problems if p.startswith(("notebooks/d.html", "book/api.html"))], problems
+
+
+def test_a_table_symbol_without_a_legend_on_its_page_fails(tmp_path, cb):
+    table = ("<table><tr><th>claim</th><th>as designed</th></tr><tr><td>a</td><td>✔ reproduced</td>"
+             "<td>? <small>3/20</small></td><td>⊘ not testable †</td></tr></table>")
+    legend = "<p>Legend: ✔ reproduced; ? inconclusive; ⊘ not testable; † moved by a revision.</p>"
+    pages = {"notebooks/with.html": page(table + legend),
+             "notebooks/without.html": page(table + "<p>Is this clear? No.</p>")}
+    html = make_book(tmp_path, pages)
+    problems = cb.check(str(html), claim_ids=IDS, symbols=SYMBOLS)
+    assert not [p for p in problems if p.startswith("notebooks/with.html")], problems
+    mine = sorted(p for p in problems if p.startswith("notebooks/without.html"))
+    assert mine == sorted([
+        "notebooks/without.html: its tables show ✔ but no legend on the page says '✔ reproduced' or what "
+        "else it means",
+        "notebooks/without.html: its tables show ? but no legend on the page says '? inconclusive' or what "
+        "else it means",
+        "notebooks/without.html: its tables show ⊘ but no legend on the page says '⊘ not testable' or what "
+        "else it means",
+        "notebooks/without.html: its tables show † but the page never explains it"]), mine
+
+
+# ------------------------------------------------------------------ glued numbers
+
+def glued_text(name, value):
+    """``glue(name, value, display=False)`` of a text value, as an executed notebook holds it."""
+    prefix = "application/papermill.record/"
+    return {"output_type": "display_data", "metadata": {"scrapbook": {"name": name, "mime_prefix": prefix}},
+            "data": {prefix + "text/plain": repr(value)}}
+
+
+def pasted(text):
+    return f'<span class="pasted-text">{text}</span>'
+
+
+def test_glued_numbers_agree_with_the_page(tmp_path, cb):
+    """A glued value shows exactly as glued, and a number typed beside it in the prose must
+    not contradict it with another rounding; a number that rounds it agrees."""
+    nb = lambda prose: notebook(code(glued_text("first", "0.32"), glued_text("last", 2.2061)),  # noqa: E731
+                                md(prose))
+    good = ("Between {glue:text}`first` s and {glue:text}`last:.2f` s, about 0.3 s and 2.2 s; "
+            "the band is 1.5 and $0.31$ is math.")
+    html = make_book(tmp_path, {"notebooks/a.html": page(f"<p>{pasted('0.32')} {pasted('2.21')}</p>")},
+                     {"notebooks/a": nb(good)})
+    assert cb.check(str(html), claim_ids=IDS, symbols=SYMBOLS) == []
+
+    stale = "Between 0.31 s and 2.20 s ({glue:text}`first` s and {glue:text}`last:.2f` s)."
+    html = make_book(tmp_path / "stale", {"notebooks/a.html": page(f"<p>{pasted('0.32')} {pasted('2.21')}</p>")},
+                     {"notebooks/a": nb(stale)})
+    assert cb.check(str(html), claim_ids=IDS, symbols=SYMBOLS) == [
+        "notebooks/a.html: the prose says 0.31 where the glued 'first' shows '0.32'",
+        "notebooks/a.html: the prose says 2.20 where the glued 'last' shows '2.21'"]
+
+    html = make_book(tmp_path / "shown", {"notebooks/a.html": page(f"<p>{pasted('0.33')} {pasted('2.21')}</p>")},
+                     {"notebooks/a": nb(good)})
+    assert cb.check(str(html), claim_ids=IDS, symbols=SYMBOLS) == [
+        "notebooks/a.html: the glued value 'first' = '0.32' is not on the page as glued"]
+
+
+def test_a_glued_number_contradicted_by_a_printed_one_fails(tmp_path, cb):
+    """The number a cell prints, with the unit the prose gives the glued value, must agree
+    with it: "between 0.31 s" glued beside a printed "lost at t = 0.32 s" fails."""
+    nb = notebook(code(glued_text("first", "0.31")),
+                  md("Every run is lost, the first after {glue:text}`first` s; the band is 1.5 %."))
+    out = output_html("stream", "gains per degree: lost at t = {} s: |e1| &gt; 1 rad; 1.4 %\n")
+    html = make_book(tmp_path, {"notebooks/a.html": page(out.format("0.32") + f"<p>{pasted('0.31')}</p>")},
+                     {"notebooks/a": nb})
+    assert cb.check(str(html), claim_ids=IDS, symbols=SYMBOLS) == [
+        "notebooks/a.html: it shows 0.32 s where the glued 'first' shows 0.31 s"]
+    html = make_book(tmp_path / "ok", {"notebooks/a.html": page(out.format("0.31") + f"<p>{pasted('0.31')}</p>")},
+                     {"notebooks/a": nb})
+    assert cb.check(str(html), claim_ids=IDS, symbols=SYMBOLS) == []
