@@ -28,6 +28,8 @@ html:
 sphinx:
   local_extensions:
     page_scripts: book/_ext
+    verdict_cells: book/_ext
+    equation_numbers: book/_ext
   extra_extensions:
     - sphinx-mathjax-offline
     - sphinx.ext.autodoc
@@ -41,6 +43,8 @@ sphinx:
     nb_ipywidgets_js: {}
     numfig: true
     math_numfig: true
+    # the book's own equations read (B1), (B2), …: the paper's keep their printed numbers
+    math_eqref_format: "(B{number})"
     suppress_warnings: ["mystnb.unknown_mime_type"]
     napoleon_numpy_docstring: true
     napoleon_google_docstring: false

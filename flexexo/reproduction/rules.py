@@ -23,10 +23,12 @@ __all__ = ["Verdict", "RULES", "COMMON_RULES", "VERDICTS", "VERDICT_LABELS", "NU
 
 #: Verdicts, best first.
 VERDICTS = ("reproduced", "partly", "inconclusive", "not reproduced", "not testable")
-#: How each verdict is shown in tables ("see row": an abstract row resting on a case row).
+#: How each verdict is shown in tables ("see row": an abstract row resting on a case row):
+#: a symbol of its own, then the verdict. The book marks and colours every table cell that
+#: starts with one of these (``book/_ext/verdict_cells.py``), so each symbol must be distinct.
 VERDICT_LABELS = {"reproduced": "✔ reproduced", "partly": "◐ partly",
                   "inconclusive": "? inconclusive", "not reproduced": "✘ not reproduced",
-                  "not testable": "– not testable", "see row": "↑ see row"}
+                  "not testable": "⊘ not testable", "see row": "↑ see row"}
 
 #: A stated number is reproduced when measured/paper lies in [1/NUMBER_BAND, NUMBER_BAND]:
 #: the paper's numbers are read off its figures, so a factor of 1.5 either way.

@@ -1,0 +1,73 @@
+"""The book's Sphinx extensions on fragments of pages: every verdict cell gets its verdict's
+class, and the book's own equation numbers read (B1), (B2), …"""
+import re
+
+import pytest
+
+from flexexo.reproduction.rules import VERDICT_LABELS
+from flexexo.reproduction.tables import COLOURS
+
+
+@pytest.fixture(scope="module")
+def vc(load_module):
+    return load_module("book/_ext/verdict_cells.py")
+
+
+@pytest.fixture(scope="module")
+def eq(load_module):
+    return load_module("book/_ext/equation_numbers.py")
+
+
+@pytest.mark.parametrize("text, want", [
+    ("✔ reproduced", ("reproduced", False)),
+    ("✔ reproduced (17 of 20 seeds) †", ("reproduced", False)),
+    ("? inconclusive", ("inconclusive", False)),
+    ("⊘ not testable", ("not testable", False)),
+    ("✘ not reproduced", ("not reproduced", False)),
+    ("◐", ("partly", False)),
+    ("✔ 17/20", ("reproduced", False)),
+    ("✘†", ("not reproduced", False)),
+    ("↑ ✔ reproduced", ("reproduced", True)),
+    ("↑ ⊘", ("not testable", True)),
+    ("↑ see row", ("see row", True)),
+    ("  ✔\n reproduced ", ("reproduced", False)),
+    ("2.5 s", None), ("", None), ("↑", None), ("✔x", None), ("?why", None),
+    ("not testable", None), ("reproduced", None), ("the claim (✘ → ✔)", None),
+])
+def test_a_cell_shows_the_verdict_its_text_starts_with(vc, text, want):
+    assert vc.verdict_of(text) == want
+
+
+def test_every_label_is_recognised_and_the_symbols_are_distinct(vc):
+    symbols = [label.split(" ", 1)[0] for label in VERDICT_LABELS.values()]
+    assert len(set(symbols)) == len(symbols), symbols
+    for verdict, label in VERDICT_LABELS.items():
+        assert vc.verdict_of(label)[0] == verdict
+
+
+def test_mark_adds_the_classes_and_keeps_the_rest(vc):
+    body = ('<table><tr><td class="text-center"><p><strong>✔ reproduced</strong><br/>1.2 s</p></td>'
+            '<td>3.4</td><td style="background:#fff">↑ <a href="#x">⊘</a></td>'
+            "<td>? <small>3/20</small>†</td></tr></table>")
+    out = vc.mark(body)
+    assert '<td class="text-center verdict verdict-reproduced">' in out
+    assert "<td>3.4</td>" in out
+    assert '<td style="background:#fff" class="verdict verdict-not-testable verdict-rests">' in out
+    assert '<td class="verdict verdict-inconclusive">' in out
+    assert re.sub(r' class="[^"]*"', "", out) == re.sub(r' class="[^"]*"', "", body)
+
+
+def test_the_stylesheet_colours_every_verdict_from_the_one_table(vc):
+    css = vc.stylesheet()
+    for verdict, colour in COLOURS.items():
+        assert f"td.{vc.slug(verdict)} {{ background-color: {colour} !important; }}" in css
+    assert len(set(COLOURS.values())) == len(COLOURS)
+
+
+def test_the_book_numbers_its_own_equations_with_a_B(eq):
+    body = ('<div class="math"><span class="eqno">(1)<a class="headerlink" href="#eq-a">#</a></span>'
+            "\\[x\\tag{12}\\]</div><span class=\"eqno\">(2.3)</span> (4) in prose")
+    out = eq.prefix_numbers(body)
+    assert '<span class="eqno">(B1)<a class="headerlink"' in out
+    assert '<span class="eqno">(B2.3)</span>' in out
+    assert "\\tag{12}" in out and "(4) in prose" in out
