@@ -190,7 +190,50 @@ class Matrix:
         """
         return {cid: {k: v.verdict for k, v in row.items()} for cid, row in self.verdicts.items()}
 
-    def to_markdown(self, kinds=("rung", "history"), links: bool = True, revised=()) -> str:
+    def short_labels(self, kinds=("rung", "history")) -> dict:
+        """Short headings for the columns of the given kinds, so that a matrix fits its page.
+
+        Parameters
+        ----------
+        kinds : tuple of str
+            Kinds of scenario (``Scenario.kind``) shown as columns.
+
+        Returns
+        -------
+        dict
+            ``{scenario key: heading}``, numbered in order within each kind: the ladder's
+            rungs "R1", "R2", …, the readings "P1", …, the sensitivity columns "S1", …,
+            the history "H1", ….
+        """
+        out, seen = {}, {}
+        for s in self.scenarios:
+            if s.kind in kinds:
+                first = _KIND_LETTERS.get(s.kind, s.kind[:1].upper())
+                seen[first] = seen.get(first, 0) + 1
+                out[s.key] = f"{first}{seen[first]}"
+        return out
+
+    def column_key(self, kinds=("rung", "history")) -> str:
+        """Markdown: what each short heading of :meth:`short_labels` stands for.
+
+        Parameters
+        ----------
+        kinds : tuple of str
+
+        Returns
+        -------
+        str
+            One line: each heading in bold with its column's label, "⚠" after a column
+            that fails the plausibility check, and what the marks mean.
+        """
+        short = self.short_labels(kinds)
+        cols = [s for s in self.scenarios if s.kind in kinds]
+        key = "; ".join(f"**{short[s.key]}** {md_cell(s.label)}" + ("" if self.is_plausible(s.key) else " ⚠")
+                        for s in cols)
+        return (f"Columns: {key}. *Up to*: the last rung up to which the claim is reproduced on every "
+                "rung. ⚠ fails the plausibility check (greyed on the landing page, counted nowhere).")
+
+    def to_markdown(self, kinds=("rung", "history"), links: bool = True, revised=(), short: bool = False) -> str:
         """The matrix as a Markdown table, for the columns of the given kinds.
 
         Parameters
@@ -204,6 +247,10 @@ class Matrix:
             ``(claim id, scenario key)`` of the cells whose verdict was moved
             by a revision, or depends on a choice moved after verdicts were
             seen: marked "†".
+        short : bool
+            Short headings (:meth:`short_labels`, explained by :meth:`column_key`) and
+            cells that show the verdict's symbol and the seeds that agree ("✔ 17/20"),
+            so that every column fits a page; the full labels otherwise (``matrix.md``).
 
         Returns
         -------
@@ -212,28 +259,44 @@ class Matrix:
             verdict in each column, and the rung it holds up to.
         """
         cols = [s for s in self.scenarios if s.kind in kinds]
-        short = VERDICT_LABELS
-        label = lambda s: md_cell(s.label) + ("" if self.is_plausible(s.key) else " ⚠ implausible")  # noqa: E731
+        names = self.short_labels(kinds) if short else {s.key: md_cell(s.label) for s in cols}
+        label = lambda s: names[s.key] + ("" if self.is_plausible(s.key) else  # noqa: E731
+                                          (" ⚠" if short else " ⚠ implausible"))
+        rungs = {s.label: names[s.key] for s in cols} if short else {}
         head = ("| claim | paper | " + " | ".join(label(s) for s in cols) +
-                " | holds up to |\n|---|---|" + "---|" * len(cols) + "---|\n")
+                f" | {'up to' if short else 'holds up to'} |\n|---|---|" + "---|" * len(cols) + "---|\n")
         lines = []
         for c in CLAIMS:
             text = md_cell(c.text)
             if links and c.figure:
                 text += f" ({{ref}}`evidence <{c.figure}>`)"
             if c.rests_on:
-                up = "see “" + md_cell(next(r.text for r in CLAIMS if r.id == c.rests_on)) + "”"
+                up = "↑" if short else "see “" + md_cell(next(r.text for r in CLAIMS if r.id == c.rests_on)) + "”"
             else:
                 up, flag = self.holds_up_to(c.id)
-                up = md_cell(up) + (" (reproduced again on a later rung)" if flag else "")
+                up = md_cell(rungs.get(up, up)) + (" (reproduced again on a later rung)" if flag else "")
             revised = set(revised)
-            cells = [(short[v.verdict] + (f" ({v.agree} of {v.seeds} seeds)"
-                                          if v.agree is not None and v.seeds > 1 else "")
-                      + (" †" if (c.id, v.scenario) in revised else ""))
-                     if v.verdict != "see row" else f"↑ {short[v.measured]}"
+            cells = [_cell(v, short, (c.id, v.scenario) in revised)
                      for v in (self.verdicts[c.id][s.key] for s in cols)]
             lines.append(f"| {text} | {md_cell(c.where)} | " + " | ".join(cells) + f" | {up} |")
         return head + "\n".join(lines)
+
+
+#: The letter of each kind of column's short heading (:meth:`Matrix.short_labels`).
+_KIND_LETTERS = {"rung": "R", "reading": "P", "sensitivity": "S", "history": "H"}
+
+
+def _cell(v, short: bool, revised: bool) -> str:
+    """A verdict's cell: its label (its symbol if ``short``), the seeds that agree, "†"."""
+    def shown(verdict):
+        return VERDICT_LABELS[verdict].split(" ", 1)[0] if short else VERDICT_LABELS[verdict]
+    if v.verdict == "see row":
+        return f"↑ {shown(v.measured)}"
+    seeds = ""
+    if v.agree is not None and v.seeds > 1:
+        # a short cell keeps its symbol and its count together (a no-break space)
+        seeds = f"\u00a0{v.agree}/{v.seeds}" if short else f" ({v.agree} of {v.seeds} seeds)"
+    return shown(v.verdict) + seeds + (" †" if revised else "")
 
 
 def md_cell(text) -> str:

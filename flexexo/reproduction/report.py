@@ -89,7 +89,8 @@ def headline(matrix, decides: bool = True) -> str:
             f"“{s.label}” ({', '.join(matrix.plausibility[s.key]['fails'])})" for s in grey) + ".")
     top = rungs[-1]
     held = sum(matrix.holds_up_to(c.id)[0] == top.label for c in judged)
-    out.append(f"{held} claim(s) hold on every plausible rung up to “{top.label}”.")
+    claims = "claim holds" if held == 1 else "claims hold"
+    out.append(f"{held} {claims} on every plausible rung up to “{top.label}”.")
     lines = []
     for c in judged:
         v = matrix.verdicts[c.id][base.key].verdict

@@ -7,6 +7,7 @@ Every function returns a string for ``IPython.display.Markdown`` (or HTML for
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,18 +19,41 @@ from flexexo.reproduction.scenarios import SCENARIOS, scenario
 
 __all__ = ["EVIDENCE_PAGES", "COLOURS", "claims_table", "numbers_table", "scenarios_table",
            "rules_table", "plausibility_table", "candidates_table", "criteria_table", "legend",
-           "revised_cells", "matrix_html"]
+           "revised_cells", "name_claims", "matrix_html"]
 
 #: The book page that shows each case's evidence (the claims' ``figure`` labels are on it).
 EVIDENCE_PAGES = {"1": "notebooks/11_case1", "2": "notebooks/12_case2", "3": "notebooks/13_case3",
                   "4": "notebooks/14_case4", "sampling": "notebooks/20_scorecard"}
-#: Background colour of each verdict in the HTML matrix.
-COLOURS = {"reproduced": "#c8e6c9", "partly": "#fff3b0", "inconclusive": "#dde7f3",
-           "not reproduced": "#f8c9c9", "not testable": "#e8e8e8", "see row": "#ffffff"}
+#: Background colour of each verdict, in the HTML matrix and (``book/_ext/verdict_cells.py``)
+#: in every verdict cell of the book: inconclusive blue and not testable grey, well apart.
+COLOURS = {"reproduced": "#c8e6c9", "partly": "#fff3b0", "inconclusive": "#c9dcf6",
+           "not reproduced": "#f8c9c9", "not testable": "#e2e2e2", "see row": "#ffffff"}
 
 _NICE = VERDICT_LABELS
 #: Each claim's text by id: pages name claims by their text, never by id.
 _TEXT = {c.id: c.text for c in CLAIMS}
+_IDS = re.compile(r"(?<![\w-])(" + "|".join(re.escape(c) for c in sorted(_TEXT, key=len, reverse=True))
+                  + r")(?![\w-])")
+
+
+def name_claims(text: str) -> str:
+    """``text`` with every claim id in it replaced by the claim's text, quoted: pages name
+    claims by their text.
+
+    Parameters
+    ----------
+    text : str
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> name_claims("as C1-faster states")
+    'as “ISTSMC tracks the step 57 % faster than STSMC” states'
+    """
+    return _IDS.sub(lambda m: f"“{_TEXT[m.group(1)]}”", text)
 
 
 def claims_table(matrix, case: str | None = None, keys=None) -> str:
@@ -136,7 +160,7 @@ def scenarios_table(kinds=("rung", "reading", "sensitivity", "history")) -> str:
     """
     head = "| column | kind | builds on | change | reason | seeds |\n|---|---|---|---|---|---|\n"
     rows = [f"| {md_cell(s.label)} | {s.kind} | {md_cell(scenario(s.base).label) if s.base else '—'} | "
-            f"{md_cell(s.change)} | {md_cell(s.reason)} | {len(s.assumptions.seeds)} |"
+            f"{md_cell(name_claims(s.change))} | {md_cell(name_claims(s.reason))} | {len(s.assumptions.seeds)} |"
             for s in SCENARIOS if s.kind in kinds]
     return head + "\n".join(rows)
 
@@ -262,16 +286,18 @@ def legend() -> str:
               "({ref}`revised-verdicts`); a greyed column fails the plausibility check and is "
               "not counted. The rules are in {ref}`verdict-rules`; the words "
               "{term}`scenario`, {term}`rung`, {term}`reading`, {term}`lost`, {term}`plausible`, "
-              "{term}`inconclusive` and {term}`not testable` are defined in the glossary.")
+              "{term}`inconclusive`, {term}`not testable`, {term}`holds up to` and "
+              "{term}`first baseline (superseded)` are defined in the glossary.")
 
 
-def _column_head(matrix, s, esc) -> str:
-    """A column's heading; an implausible column is greyed and says what it fails."""
+def _column_head(matrix, s, short, esc) -> str:
+    """A column's short heading, its full label in the tooltip; an implausible column is
+    greyed, marked ⚠, and its tooltip says what it fails."""
     if matrix.is_plausible(s.key):
-        return f"<th>{esc(s.label)}</th>"
+        return f'<th title="{esc(s.label, quote=True)}">{esc(short)}</th>'
     fails = "; ".join(matrix.plausibility[s.key]["fails"])
-    return (f'<th style="opacity:0.6" title="{esc("implausible: " + fails, quote=True)}">'
-            f"{esc(s.label)}<br><small>implausible</small></th>")
+    return (f'<th style="opacity:0.6" title="{esc(s.label + ": implausible: " + fails, quote=True)}">'
+            f"{esc(short)}&nbsp;⚠</th>")
 
 
 def revised_cells(path) -> set:
@@ -312,17 +338,27 @@ def matrix_html(matrix, kinds=("rung", "history"), root: str = "..", revised=())
     Returns
     -------
     str
-        HTML, for ``IPython.display.HTML``.
+        HTML, for ``IPython.display.HTML``: a line that names each column's short
+        heading (:meth:`~flexexo.reproduction.matrix.Matrix.short_labels`), then the
+        table, one row per claim; each heading's tooltip is the column's label, each
+        cell's the verdict, what was measured and why.
     """
     import html
 
     cols = [s for s in matrix.scenarios if s.kind in kinds]
+    short = matrix.short_labels(kinds)
     revised = set(revised)
     esc = html.escape
-    out = ['<table id="verdict-matrix" class="verdict-matrix" '
+    up_to = {s.label: short[s.key] for s in cols}   # "holds up to" names a rung: its short heading
+    key = "; ".join(f"<b>{esc(short[s.key])}</b> {esc(s.label)}"
+                    + ("" if matrix.is_plausible(s.key) else " ⚠") for s in cols)
+    out = [f'<p class="verdict-matrix-columns"><small>Columns: {key}; <b>up to</b>: the last rung '
+           "up to which the claim is reproduced on every rung. ⚠ fails the plausibility check "
+           "(greyed, not counted).</small></p>",
+           '<table id="verdict-matrix" class="verdict-matrix" '
            'style="border-collapse:collapse;font-size:0.85em">',
-           "<thead><tr><th>claim</th>" + "".join(_column_head(matrix, s, esc) for s in cols)
-           + "<th>holds up to</th></tr></thead><tbody>"]
+           "<thead><tr><th>claim</th>" + "".join(_column_head(matrix, s, short[s.key], esc) for s in cols)
+           + '<th title="holds up to">up to</th></tr></thead><tbody>']
     for c in CLAIMS:
         base = c if c.rests_on is None else next(x for x in CLAIMS if x.id == c.rests_on)
         page = EVIDENCE_PAGES.get(base.case)
@@ -333,17 +369,22 @@ def matrix_html(matrix, kinds=("rung", "history"), root: str = "..", revised=())
             shown = v.measured if v.verdict == "see row" else v.verdict
             text = _NICE[shown].split(" ")[0] if v.verdict != "see row" else "↑ " + _NICE[shown].split(" ")[0]
             if v.verdict != "see row" and v.agree is not None and v.seeds > 1:
-                text += f" <small>{v.agree}/{v.seeds}</small>"  # seeds that agree, each judged alone
+                text += f"&nbsp;<small>{v.agree}/{v.seeds}</small>"  # seeds that agree, each judged alone
             if (c.id, s.key) in revised:
                 text += "†"
-            tip = esc(f"{s.label}: {shown}. {v.measured}. {v.reason}", quote=True)
+            reason = "" if v.verdict == "see row" else f" {v.reason}"  # an abstract row's reason names its row's id
+            tip = esc(f"{s.label}: {shown}. {v.measured}.{reason}", quote=True)
             body = f'<a href="{href}" title="{tip}">{text}</a>' if href else f'<span title="{tip}">{text}</span>'
             grey = "" if matrix.is_plausible(s.key) else ";opacity:0.45;filter:grayscale(1)"
             cells.append(f'<td style="background:{COLOURS[shown]};text-align:center{grey}">{body}</td>')
-        up = f"see “{_TEXT[c.rests_on]}”" if c.rests_on else matrix.holds_up_to(c.id)[0]
-        out.append(f'<tr><td style="min-width:14em">{esc(c.text)} <small>({esc(c.where)})</small></td>'
+        if c.rests_on:
+            up = f'<span title="{esc("see “" + _TEXT[c.rests_on] + "”", quote=True)}">↑</span>'
+        else:
+            label = matrix.holds_up_to(c.id)[0]
+            up = f'<span title="{esc(label, quote=True)}">{esc(up_to.get(label, label))}</span>'
+        out.append(f'<tr><td>{esc(c.text)} <small>({esc(c.where)})</small></td>'
                    + "".join(cells)
-                   + f"<td>{esc(up)}</td></tr>")
+                   + f"<td>{up}</td></tr>")
     out.append("</tbody></table>")
     return "\n".join(out)
 
