@@ -28,147 +28,188 @@ TABLE2 = {
 #: names the notebook whose cells demonstrate it and, where given, the section
 #: (a label of that notebook) that does.
 ERRATA = [
-    {"id": "d2-Cqdot", "severity": "notation", "where": "Eq. (5), d2",
-     "printed": "M⁻¹(q)(C(q, q̇) + G(q) + w1)",
-     "finding": "C must multiply q̇: the derived d2 contains M⁻¹(C q̇ + G + w1); "
-                "the printed term adds a matrix to vectors.",
+    {"id": "d2-Cqdot", "severity": "notation", "where": "Eq. (5), $d_2$",
+     "printed": r"$M^{-1}(q)\,(C(q, \dot q) + G(q) + w_1)$",
+     "finding": r"$C$ must multiply $\dot q$: the derived $d_2$ contains $M^{-1}(C\dot q + G + "
+                "w_1)$; the printed term adds a matrix to vectors.",
      "shown_in": "notebooks/01_model"},
     {"id": "w-sides", "severity": "notation", "where": "text after Eq. (5)",
-     "printed": "w1, w2 are the external disturbance on the motor side and joint side",
-     "finding": "w1 enters the link equation (through d1) and w2 the motor equation: "
-                "the sides are swapped in the text.",
+     "printed": "$w_1$, $w_2$ are the external disturbance on the motor side and joint side",
+     "finding": "$w_1$ enters the link equation (through $d_1$) and $w_2$ the motor equation: the"
+                " sides are swapped in the text.",
      "shown_in": "notebooks/01_model"},
     {"id": "eq8-ddot-d1", "severity": "notation", "where": "Eq. (8)",
-     "printed": "τ = J(… + q̇_d⁽⁴⁾ − u_m − d2 − ḋ1)",
-     "finding": "ė4 contains d̈1, not ḋ1 (Eq. (9) has d̈1), and q̇_d⁽⁴⁾ should read q_r⁽⁴⁾.",
+     "printed": r"$\tau = J(\dots + \dot q_d^{(4)} - u_m - d_2 - \dot d_1)$",
+     "finding": r"$\dot e_4$ contains $\ddot d_1$, not $\dot d_1$ (Eq. (9) has $\ddot d_1$), and "
+                r"$\dot q_d^{(4)}$ should read $q_r^{(4)}$.",
      "shown_in": "notebooks/01_model"},
     {"id": "eq8-exponent", "severity": "result", "where": "Eq. (8)",
-     "printed": "u_m = −k1 |s|^1 sign(s) + z_m",
-     "finding": "the super-twisting algorithm uses |s|^(1/2); with |s|^1 the law is a "
-                "linear term plus a switching integral. Eq. (9) at λ = −1/2 gives |s|^(1/2).",
+     "printed": r"$u_m = -k_1\lvert s\rvert^1\operatorname{sign}(s) + z_m$",
+     "finding": r"the super-twisting algorithm uses $\lvert s\rvert^{1/2}$; with $\lvert "
+                r"s\rvert^1$ the law is a linear term plus a switching integral. Eq. (9) at "
+                r"$\lambda = -1/2$ gives $\lvert s\rvert^{1/2}$.",
      "shown_in": "notebooks/01_model"},
     {"id": "eq9-implicit", "severity": "proof", "where": "Eq. (9)",
-     "printed": "τ = J(c1 ė1 + c2 ė2 + c3 ė3 + q_d⁽⁴⁾ − u_m − d2 − d̈1)",
-     "finding": "d̈1 depends on τ (through θ̈ and q⁽⁴⁾), so the law is implicit in τ; "
-                "solving it gives τ = J K⁻¹ M (c1 ė1 + c2 ė2 + c3 ė3 + q_r⁽⁴⁾ − b − u_m).",
+     "printed": r"$\tau = J(c_1\dot e_1 + c_2\dot e_2 + c_3\dot e_3$ $+ q_d^{(4)} - u_m - d_2 - "
+                r"\ddot d_1)$",
+     "finding": r"$\ddot d_1$ depends on $\tau$ (through $\ddot\theta$ and $q^{(4)}$), so the law "
+                r"is implicit in $\tau$; solving it gives $\tau = JK^{-1}M(c_1\dot e_1 + c_2\dot "
+                r"e_2 + c_3\dot e_3$ $+ q_r^{(4)} - b - u_m)$.",
      "shown_in": "notebooks/01_model"},
     {"id": "surface-hurwitz", "severity": "result", "where": "Eq. (6) with Table 2",
-     "printed": "s = c1 e1 + c2 e2 + c3 e3 + e4 with c1 = 50, c2 = 1, c3 = 1",
-     "finding": "on s = 0 the error obeys e⁽³⁾ + c3 ë + c2 ė + c1 e = 0, whose polynomial "
-                "p³ + p² + p + 50 is not Hurwitz (c3·c2 < c1): the sliding surface is unstable.",
+     "printed": "$s = c_1e_1 + c_2e_2 + c_3e_3 + e_4$ with $c_1 = 50$, $c_2 = 1$, $c_3 = 1$",
+     "finding": r"on $s = 0$ the error obeys $e^{(3)} + c_3\ddot e + c_2\dot e + c_1e = 0$, whose "
+                "polynomial $p^3 + p^2 + p + 50$ is not Hurwitz ($c_3c_2 < c_1$): the sliding "
+                "surface is unstable.",
      "shown_in": "notebooks/01_model"},
     {"id": "assumption1-lower", "severity": "notation", "where": "Assumption 1",
      "printed": "flexible lower limb exoskeleton",
      "finding": "the paper is about an upper-limb exoskeleton.",
      "shown_in": "notebooks/01_model"},
     {"id": "pid-unstable", "severity": "result", "where": "Table 2, PID",
-     "printed": "kp1 = 0.15, ki1 = 1, kd1 = 0.001; kp2 = 2, ki2 = 15, kd2 = 0.005",
-     "finding": "on the flexible arm of Table 1 (springs read as N·m/rad), no reading of these gains "
-                "scanned (units, feedback on q or θ, gravity compensation, parallel or ideal form, "
-                "gear ratio, sign, plane; two equilibria) gives a stable linearized sampled loop, and "
-                "the simulated runs are lost within seconds even with exact sensors; the paper's PID "
-                "tracks with 11 % overshoot.",
+     "printed": "$k_{p1} = 0.15$, $k_{i1} = 1$, $k_{d1} = 0.001$; $k_{p2} = 2$, $k_{i2} = 15$, "
+                "$k_{d2} = 0.005$",
+     "finding": "on the flexible arm of Table 1 (springs read as N·m/rad), no reading of these "
+                r"gains scanned (units, feedback on $q$ or $\theta$, gravity compensation, "
+                "parallel or ideal form, gear ratio, sign, plane; two equilibria) gives a stable "
+                "linearized sampled loop, and the simulated runs are lost within seconds even "
+                "with exact sensors; the paper's PID tracks with 11 % overshoot.",
      "shown_in": "notebooks/22_errata"},
     {"id": "reversal-times", "severity": "notation", "where": "Case 4 text",
      "printed": "At 4 s and 10 s, the joint trajectories are reversed",
-     "finding": "q_r = A sin(0.5 t) reverses at t = π, 3π, … ≈ 3.14 s and 9.42 s.",
+     "finding": r"$q_r = A\sin(0.5t)$ reverses at $t = \pi, 3\pi, \dots$, that is at about 3.14 s "
+                "and 9.42 s.",
      "shown_in": "notebooks/22_errata"},
     {"id": "surface-needs-model", "severity": "result", "where": "Eqs. (6), (9)",
-     "printed": "e3 = q̈_r − x3 − d1, e4 = q_r⁽³⁾ − x4 − ḋ1",
-     "finding": "s itself needs d1 and ḋ1, i.e. q̈ and q⁽³⁾ from the model: a model error biases "
-                "the surface, and the reaching law cannot remove that bias.",
+     "printed": r"$e_3 = \ddot q_r - x_3 - d_1$, $e_4 = q_r^{(3)} - x_4 - \dot d_1$",
+     "finding": r"$s$ itself needs $d_1$ and $\dot d_1$, i.e. $\ddot q$ and $q^{(3)}$ from the "
+                "model: a model error biases the surface, and the reaching law cannot remove that"
+                " bias.",
      "shown_in": "notebooks/21_assumptions"},
     {"id": "lemma2-exponent", "severity": "proof", "where": "Lemma 2",
-     "printed": "… ≤ g(2^(g−2) + 2)(|a − b|^h + |a − b||b|^(g−1))",
-     "finding": "h is not defined in Lemma 2; with |a − b|^g the inequality holds on every sampled "
-                "point, with an unrelated h in (0, 1] it fails.",
+     "printed": r"$\dots \le g(2^{g-2} + 2)\bigl(\lvert a - b\rvert^h$ $+ \lvert a - "
+                r"b\rvert\,\lvert b\rvert^{g-1}\bigr)$",
+     "finding": r"$h$ is not defined in Lemma 2; with $\lvert a - b\rvert^g$ the inequality holds "
+                r"on every sampled point, with an unrelated $h \in (0, 1]$ it fails.",
      "shown_in": "notebooks/30_stability"},
     {"id": "lemma3-exponent", "severity": "proof", "where": "Lemma 3",
-     "printed": "… + β/(α+β) h(a, b)^(α/β) |b|^(α+β)",
-     "finding": "the weighted Young inequality needs h^(−α/β); as printed it fails for h < 1.",
+     "printed": r"$\dots + \frac{\beta}{\alpha+\beta}\,h(a, b)^{\alpha/\beta}\lvert "
+                r"b\rvert^{\alpha+\beta}$",
+     "finding": r"the weighted Young inequality needs $h^{-\alpha/\beta}$; as printed it fails for"
+                " $h < 1$.",
      "shown_in": "notebooks/30_stability"},
     {"id": "V-power", "severity": "proof", "where": "text before Eq. (29), Eq. (29)",
-     "printed": "V^((2+λ)/λ)(γ1, γ2) and H are homogeneous of degree 2 + λ",
-     "finding": "V has degree 2, so V^((2+λ)/λ) has degree 2(2+λ)/λ < 0; the power that matches H "
-                "is V^((2+λ)/2), which Eq. (29)'s last step uses.",
+     "printed": r"$V^{(2+\lambda)/\lambda}(\gamma_1, \gamma_2)$ and $H$ are homogeneous of degree "
+                r"$2 + \lambda$",
+     "finding": r"$V$ has degree 2, so $V^{(2+\lambda)/\lambda}$ has degree $2(2+\lambda)/\lambda "
+                r"< 0$; the power that matches $H$ is $V^{(2+\lambda)/2}$, which Eq. (29)'s last "
+                "step uses.",
      "shown_in": "notebooks/30_stability"},
     {"id": "P2-coefficient", "severity": "proof", "where": "Eq. (17) against Eq. (30)",
-     "printed": "P2 = (1+2λ)/2 |γ2|^(2/(1+λ)) in (17), (1+λ)/2 |γ2|^(2/(1+λ)) in (30)",
-     "finding": "the two differ; with (17)'s coefficient, V̇ is positive somewhere on the "
-                "homogeneous sphere for λ = −0.45, k1 = 40, k2 = 200, so V is not a Lyapunov "
-                "function there; with (30)'s it is. Eq. (30)'s own step P2 ≤ V fails for the V of "
-                "(17), whose P2 is the smaller.",
+     "printed": r"$P_2 = \frac{1+2\lambda}{2}\lvert\gamma_2\rvert^{2/(1+\lambda)}$ in (17), "
+                r"$\frac{1+\lambda}{2}\lvert\gamma_2\rvert^{2/(1+\lambda)}$ in (30)",
+     "finding": r"the two differ; with (17)'s coefficient, $\dot V$ is positive somewhere on the "
+                r"homogeneous sphere for $\lambda = -0.45$, $k_1 = 40$, $k_2 = 200$, so $V$ is not"
+                r" a Lyapunov function there; with (30)'s it is. Eq. (30)'s own step $P_2 \le V$ "
+                "fails for the $V$ of (17), whose $P_2$ is the smaller.",
      "shown_in": "notebooks/30_stability"},
     {"id": "eq16-lemma", "severity": "proof", "where": "Eqs. (14), (16)",
-     "printed": "η4 = −η1 + γ2^(1/(1+λ)) sign(γ2); \"According to Lemma 4\": "
-                "|η4| ≤ ζ(|η1|^(1/(1+λ)) + |η1||z2|^(−λ/(1+λ)))",
-     "finding": "as printed (16) fails: where η1 = 0 its right side vanishes while |η4| = |γ1|. "
-                "ζ = (2^((−1−2λ)/(1+λ)) + 2)/(1+λ) is Lemma 2's constant g(2^(g−2) + 2) at "
-                "g = 1/(1+λ), not one of Lemma 4. With η4 = ⌈γ2⌋^(1/(1+λ)) − γ1 (P1 = η4²/2) and "
-                "|γ2| in place of |z2| it is Lemma 2 with a = ⌈γ1⌋^(1+λ), b = γ2 and holds at every "
-                "sampled point; with |z2| = k1|γ2| it holds for k1 ≥ 1 and fails for some k1 < 1.",
+     "printed": r"$\eta_4 = -\eta_1 + \gamma_2^{1/(1+\lambda)}\operatorname{sign}(\gamma_2)$; "
+                r'"According to Lemma 4": $\lvert\eta_4\rvert \le '
+                r"\zeta\bigl(\lvert\eta_1\rvert^{1/(1+\lambda)}$ $+ \lvert\eta_1\rvert\,\lvert "
+                r"z_2\rvert^{-\lambda/(1+\lambda)}\bigr)$",
+     "finding": r"as printed (16) fails: where $\eta_1 = 0$ its right side vanishes while "
+                r"$\lvert\eta_4\rvert = \lvert\gamma_1\rvert$. $\zeta = "
+                r"(2^{(-1-2\lambda)/(1+\lambda)} + 2)/(1+\lambda)$ is Lemma 2's constant "
+                r"$g(2^{g-2} + 2)$ at $g = 1/(1+\lambda)$, not one of Lemma 4. With $\eta_4 = "
+                r"\lceil\gamma_2\rfloor^{1/(1+\lambda)} - \gamma_1$ ($P_1 = \eta_4^2/2$) and "
+                r"$\lvert\gamma_2\rvert$ in place of $\lvert z_2\rvert$ it is Lemma 2 with $a = "
+                r"\lceil\gamma_1\rfloor^{1+\lambda}$, $b = \gamma_2$ and holds at every sampled "
+                r"point; with $\lvert z_2\rvert = k_1\lvert\gamma_2\rvert$ it holds for $k_1 \ge "
+                "1$ and fails for some $k_1 < 1$.",
      "shown_in": "notebooks/30_stability", "section": "proof-steps"},
     {"id": "eq19-coefficients", "severity": "proof", "where": "Eq. (19); Eqs. (22)–(25)",
-     "printed": "Ṗ2 ≤ −2|η2|^((2+λ)/(1+2λ)) − (k2/k1)|η2|^((1−λ)/(1+2λ)) sign(η2) η3 "
-                "+ ∂P2/∂η2 · φ̇/k1",
-     "finding": "with the P2 of (17) both terms of Ṗ2 carry ((1+2λ)/(1+λ))·k2/k1 and (19) fails for "
-                "every gain; with the P2 of (30) Ṗ2 = −(k2/k1)|η2|^((2+λ)/(1+2λ)) − "
-                "(k2/k1)|η2|^((1−λ)/(1+2λ)) sign(η2) η3 + (∂P2/∂γ2)φ̇/k1 exactly, so the printed −2 "
-                "needs k2 ≥ 2k1, a gain condition the proof does not state (Table 2 meets it). The "
-                "perturbation term must be ∂P2/∂γ2: taken as the derivative with respect to η2 it "
-                "lacks dη2/dγ2 and (19) fails; likewise ∂P1/∂η2 in (22) and ∂V1/∂γ2 in (23)–(25) "
-                "are derivatives of P1 and V with respect to γ2.",
+     "printed": r"$\dot P_2 \le -2\lvert\eta_2\rvert^{\frac{2+\lambda}{1+2\lambda}}$ $- "
+                r"\frac{k_2}{k_1}\lvert\eta_2\rvert^{\frac{1-\lambda}{1+2\lambda}}\operatorname{sign}(\eta_2)\,\eta_3$"
+                r" $+ \frac{\partial P_2}{\partial\eta_2}\frac{\dot\phi}{k_1}$",
+     "finding": r"with the $P_2$ of (17) both terms of $\dot P_2$ carry "
+                r"$\frac{1+2\lambda}{1+\lambda}\frac{k_2}{k_1}$ and (19) fails for every gain; "
+                r"with the $P_2$ of (30) $\dot P_2 = "
+                r"-\frac{k_2}{k_1}\lvert\eta_2\rvert^{\frac{2+\lambda}{1+2\lambda}}$ $- "
+                r"\frac{k_2}{k_1}\lvert\eta_2\rvert^{\frac{1-\lambda}{1+2\lambda}}\operatorname{sign}(\eta_2)\,\eta_3$"
+                r" $+ \frac{\partial P_2}{\partial\gamma_2}\frac{\dot\phi}{k_1}$ exactly, so the "
+                r"printed $-2$ needs $k_2 \ge 2k_1$, a gain condition the proof does not state "
+                r"(Table 2 meets it). The perturbation term must be $\partial "
+                r"P_2/\partial\gamma_2$: taken as the derivative with respect to $\eta_2$ it lacks"
+                r" $d\eta_2/d\gamma_2$ and (19) fails; likewise $\partial P_1/\partial\eta_2$ in "
+                r"(22) and $\partial V_1/\partial\gamma_2$ in (23)–(25) are derivatives of $P_1$ "
+                r"and $V$ with respect to $\gamma_2$.",
      "shown_in": "notebooks/30_stability", "section": "proof-steps"},
     {"id": "eq20-eq22-epsilons", "severity": "proof", "where": "Eqs. (20), (22)",
-     "printed": "where ε1 > 0 … where ε2 > 0, ε3 > 0",
-     "finding": "neither step holds for every positive ε: the second step of (20) (Lemma 3) needs "
-                "ε1 ≥ (q/(2p))(2Kp)^(1/q) with K = (k2/k1)2^(−λ/(1+λ)), p = (1−λ)/(2+λ), "
-                "q = (1+2λ)/(2+λ), and (22) needs ε2 + ε3 at least the largest value of a ratio of "
-                "degree 0 on the homogeneous sphere; both grow without bound as λ → −1/2.",
+     "printed": r"where $\varepsilon_1 > 0$ … where $\varepsilon_2 > 0$, $\varepsilon_3 > 0$",
+     "finding": r"neither step holds for every positive $\varepsilon$: the second step of (20) "
+                r"(Lemma 3) needs $\varepsilon_1 \ge \frac{q}{2p}(2Kp)^{1/q}$ with $K = "
+                r"\frac{k_2}{k_1}2^{-\lambda/(1+\lambda)}$, $p = \frac{1-\lambda}{2+\lambda}$, $q "
+                r"= \frac{1+2\lambda}{2+\lambda}$, and (22) needs $\varepsilon_2 + \varepsilon_3$ "
+                "at least the largest value of a ratio of degree 0 on the homogeneous sphere; "
+                r"both grow without bound as $\lambda \to -1/2$.",
      "shown_in": "notebooks/30_stability", "section": "proof-steps"},
     {"id": "eq24-k1-condition", "severity": "proof", "where": "text before Eq. (24), with Table 2",
-     "printed": "In selecting k1, make k1 ≥ 2^(−λ/(1+λ))(ε1 + ε2 + ε3 + 1)",
-     "finding": "with the least ε1 and ε2 + ε3 that (20) and (22) allow, Table 2's k1 = 40, k2 = 200 "
-                "do not meet the condition at any λ of Case 3 (the least k1 that does with k2 = 200 "
-                "is in the section). Eq. (24) itself, V̇ ≤ −H, holds for Table 2's gains with the V "
-                "of (30) (max V̇/H ≤ −1 on the homogeneous sphere): the conclusion is true for those "
-                "gains, the printed argument does not establish it for them.",
+     "printed": r"In selecting $k_1$, make $k_1 \ge 2^{-\lambda/(1+\lambda)}(\varepsilon_1 + "
+                r"\varepsilon_2 + \varepsilon_3 + 1)$",
+     "finding": r"with the least $\varepsilon_1$ and $\varepsilon_2 + \varepsilon_3$ that (20) and"
+                " (22) allow, Table 2's $k_1 = 40$, $k_2 = 200$ do not meet the condition at any "
+                r"$\lambda$ of Case 3 (the least $k_1$ that does with $k_2 = 200$ is in the "
+                r"section). Eq. (24) itself, $\dot V \le -H$, holds for Table 2's gains with the "
+                r"$V$ of (30) ($\max \dot V/H \le -1$ on the homogeneous sphere): the conclusion "
+                "is true for those gains, the printed argument does not establish it for them.",
      "shown_in": "notebooks/30_stability", "section": "proof-gains"},
     {"id": "eq25-c2", "severity": "proof", "where": "Eqs. (11), (25)",
-     "printed": "φ̇(t) = −d2 − c2d1; V̇ ≤ −H + |∂V1/∂γ2|·(μ1 + μ2)/k1",
-     "finding": "(12) needs φ = −d2 − c2d1, not φ̇; then Assumption 1 bounds |φ̇| by "
-                "μ2 + |c2|μ1, which is at most μ1 + μ2 only if |c2| ≤ 1: true for Table 2's c2 = 1, "
-                "false for the Hurwitz reading of the surface that the simulations use. Derived as "
-                "the residual of the law's cancellation, φ = c2(â − a) + c3(ĵ − dâ/dt) + "
-                "(Âτ + b̂ − dĵ/dt) has a third, jerk-level term weighted by c3 that (11) lacks, "
-                "whose derivative Assumption 1 does not bound.",
+     "printed": r"$\dot\phi(t) = -d_2 - c_2d_1$; $\dot V \le -H$ $+ \left\lvert\frac{\partial "
+                r"V_1}{\partial\gamma_2}\right\rvert\frac{\mu_1 + \mu_2}{k_1}$",
+     "finding": r"(12) needs $\phi = -d_2 - c_2d_1$, not $\dot\phi$; then Assumption 1 bounds "
+                r"$\lvert\dot\phi\rvert$ by $\mu_2 + \lvert c_2\rvert\mu_1$, which is at most "
+                r"$\mu_1 + \mu_2$ only if $\lvert c_2\rvert \le 1$: true for Table 2's $c_2 = 1$, "
+                "false for the Hurwitz reading of the surface that the simulations use. Derived "
+                r"as the residual of the law's cancellation, $\phi = c_2(\hat a - a) + "
+                r"c_3(\hat\jmath - d\hat a/dt) + (\hat A\tau + \hat b - d\hat\jmath/dt)$ has a "
+                "third, jerk-level term weighted by $c_3$ that (11) lacks, whose derivative "
+                "Assumption 1 does not bound.",
      "shown_in": "notebooks/30_stability", "section": "proof-steps"},
     {"id": "eq28-minus-lambda", "severity": "proof", "where": "after Eq. (28)",
-     "printed": "V̇(γ1, γ2) < −λH(γ1, γ2) < 0",
-     "finding": "λ < 0 makes −λH positive, so the printed chain is false at every point. What (26) "
-                "and (28) give is V̇ ≤ −σH outside D1 (there (α(μ1+μ2)/k1)H^((1−λ)/(2+λ)) ≤ (1−σ)H), "
-                "which holds at every sampled point outside D1 for the V of (30) and Table 2's gains.",
+     "printed": r"$\dot V(\gamma_1, \gamma_2) < -\lambda H(\gamma_1, \gamma_2) < 0$",
+     "finding": r"$\lambda < 0$ makes $-\lambda H$ positive, so the printed chain is false at "
+                r"every point. What (26) and (28) give is $\dot V \le -\sigma H$ outside $D_1$ "
+                r"(there $\frac{\alpha(\mu_1+\mu_2)}{k_1}H^{(1-\lambda)/(2+\lambda)} \le "
+                r"(1-\sigma)H$), which holds at every sampled point outside $D_1$ for the $V$ of "
+                "(30) and Table 2's gains.",
      "shown_in": "notebooks/30_stability", "section": "proof-steps"},
     {"id": "theorem1-vanishing", "severity": "result", "where": "Theorem 1, Remark 1, contribution 3",
-     "printed": "z1 and z2 converge to the infinitesimal range in finite time",
-     "finding": "for λ > −1/2 and a perturbation whose derivative does not vanish, s does not "
-                "converge to zero: under a constant φ̇ = ℓ the one equilibrium of Eq. (11) is "
-                "s* = ⌈ℓ/k2⌋^(1/(1+2λ)) ≠ 0 (locally stable), and runs with a slowly varying φ̇ "
-                "settle near it. With Table 2's gains, the simulated λ = −1/2 (STSMC) runs reach "
-                "s = 0 for the perturbations tried whose derivative bound L stays below k2.",
+     "printed": "$z_1$ and $z_2$ converge to the infinitesimal range in finite time",
+     "finding": r"for $\lambda > -1/2$ and a perturbation whose derivative does not vanish, $s$ "
+                r"does not converge to zero: under a constant $\dot\phi = \ell$ the one "
+                r"equilibrium of Eq. (11) is $s^* = \lceil\ell/k_2\rfloor^{1/(1+2\lambda)} \ne 0$ "
+                r"(locally stable), and runs with a slowly varying $\dot\phi$ settle near it. With"
+                r" Table 2's gains, the simulated $\lambda = -1/2$ (STSMC) runs reach $s = 0$ for "
+                "the perturbations tried whose derivative bound $L$ stays below $k_2$.",
      "shown_in": "notebooks/30_stability"},
     {"id": "theorem1-z-factor", "severity": "result", "where": "Theorem 1 (Eq. 10), Eq. (32)",
-     "printed": "|z2| ≤ (1/k1) β^((1+λ)/(2+λ)) (2/(1+λ))^((1+λ)/2) (α(μ1+μ2)/(k1(1−σ)))^((1+λ)/(1+2λ))",
-     "finding": "Eq. (30) bounds |γ2|, and γ2 = z2/k1, so |z2| = k1|γ2|: the factor is k1, not 1/k1, "
-                "and the printed bound is k1² too small. With Table 2's gains, the V of Eq. (30) and "
-                "φ̇ = L sin 2t, the simulated ultimate |z| exceeds the printed bound in every resolved "
-                "run at λ = −0.3 and −0.1; with the factor k1 the bound holds in every run.",
+     "printed": r"$\lvert z_2\rvert \le \frac{1}{k_1}\beta^{\frac{1+\lambda}{2+\lambda}}$ "
+                r"$\left(\frac{2}{1+\lambda}\right)^{\frac{1+\lambda}{2}}$ "
+                r"$\left(\frac{\alpha(\mu_1+\mu_2)}{k_1(1-\sigma)}\right)^{\frac{1+\lambda}{1+2\lambda}}$",
+     "finding": r"Eq. (30) bounds $\lvert\gamma_2\rvert$, and $\gamma_2 = z_2/k_1$, so $\lvert "
+                r"z_2\rvert = k_1\lvert\gamma_2\rvert$: the factor is $k_1$, not $1/k_1$, and the "
+                "printed bound is $k_1^2$ too small. With Table 2's gains, the $V$ of Eq. (30) "
+                r"and $\dot\phi = L\sin 2t$, the simulated ultimate $\lvert z\rvert$ exceeds the "
+                r"printed bound in every resolved run at $\lambda = -0.3$ and $-0.1$; with the "
+                "factor $k_1$ the bound holds in every run.",
      "shown_in": "notebooks/30_stability"},
     {"id": "spring-unit", "severity": "result", "where": "Table 1",
      "printed": "spring rate (N.m) 2",
      "finding": "a stiffness has units of N·m per angle, and Table 1 names none. Read per radian "
-                "the springs wind up almost a full turn to hold the arm, beyond the plausibility check's half turn; the ladder reads them per "
-                "degree, like Table 2's PID gains (the assumptions chapter's base choice).",
+                "the springs wind up almost a full turn to hold the arm, beyond the plausibility "
+                "check's half turn; the ladder reads them per degree, like Table 2's PID gains "
+                "(the assumptions chapter's base choice).",
      "shown_in": "notebooks/21_assumptions"},
 ]
 
@@ -179,8 +220,8 @@ ERRATA = [
 FINDINGS = {
     "pid-unstable": "a result of the reproduction: the paper reports the PID tracking",
     "surface-needs-model": "a property of the printed law, which the paper does not claim otherwise",
-    "eq25-c2": "holds for the printed c2 = 1; fails only for the reproduction's Hurwitz reading",
-    "eq20-eq22-epsilons": "the usual 'for a suitable ε', stated as 'ε > 0'",
+    "eq25-c2": "holds for the printed $c_2 = 1$; fails only for the reproduction's Hurwitz reading",
+    "eq20-eq22-epsilons": r"the usual 'for a suitable $\varepsilon$', stated as '$\varepsilon > 0$'",
     "spring-unit": "notation: a unit without an angle; what matters is the magnitude it implies",
 }
 
