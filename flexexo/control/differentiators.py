@@ -96,11 +96,13 @@ class LevantDifferentiator:
 
     .. math::
 
-        \dot z_0 &= v_0, \quad v_0 = -\lambda_n L^{1/(n+1)}
-                    |z_0 - f|^{n/(n+1)} \operatorname{sign}(z_0 - f) + z_1,\\
-        \dot z_i &= v_i, \quad v_i = -\lambda_{n-i} L^{1/(n+1-i)}
-                    |z_i - v_{i-1}|^{(n-i)/(n+1-i)}
-                    \operatorname{sign}(z_i - v_{i-1}) + z_{i+1},\\
+        \dot z_0 &= v_0,\\
+        v_0 &= -\lambda_n L^{1/(n+1)}
+               |z_0 - f|^{n/(n+1)} \operatorname{sign}(z_0 - f) + z_1,\\
+        \dot z_i &= v_i,\\
+        v_i &= -\lambda_{n-i} L^{1/(n+1-i)}
+               |z_i - v_{i-1}|^{(n-i)/(n+1-i)}
+               \operatorname{sign}(z_i - v_{i-1}) + z_{i+1},\\
         \dot z_n &= -\lambda_0 L \operatorname{sign}(z_n - v_{n-1}),
 
     solutions understood in Filippov's sense. If :math:`|f^{(n+1)}| \le L`
