@@ -50,11 +50,11 @@ ERRATA = [
                 r"$\lambda = -1/2$ gives $\lvert s\rvert^{1/2}$.",
      "shown_in": "notebooks/01_model"},
     {"id": "eq9-implicit", "severity": "proof", "where": "Eq. (9)",
-     "printed": r"$\tau = J(c_1\dot e_1 + c_2\dot e_2 + c_3\dot e_3$ $+ q_d^{(4)} - u_m - d_2 - "
+     "printed": r"$\tau = J(c_1\dot e_1$ $+ c_2\dot e_2 + c_3\dot e_3$ $+ q_d^{(4)} - u_m - d_2 - "
                 r"\ddot d_1)$",
      "finding": r"$\ddot d_1$ depends on $\tau$ (through $\ddot\theta$ and $q^{(4)}$), so the law "
-                r"is implicit in $\tau$; solving it gives $\tau = JK^{-1}M(c_1\dot e_1 + c_2\dot "
-                r"e_2 + c_3\dot e_3$ $+ q_r^{(4)} - b - u_m)$.",
+                r"is implicit in $\tau$; solving it gives $\tau = JK^{-1}M(c_1\dot e_1$ $+ c_2\dot"
+                r" e_2 + c_3\dot e_3$ $+ q_r^{(4)} - b - u_m)$.",
      "shown_in": "notebooks/01_model"},
     {"id": "surface-hurwitz", "severity": "result", "where": "Eq. (6) with Table 2",
      "printed": "$s = c_1e_1 + c_2e_2 + c_3e_3 + e_4$ with $c_1 = 50$, $c_2 = 1$, $c_3 = 1$",
@@ -120,7 +120,7 @@ ERRATA = [
                 r"z_2\rvert^{-\lambda/(1+\lambda)}\bigr)$",
      "finding": r"as printed (16) fails: where $\eta_1 = 0$ its right side vanishes while "
                 r"$\lvert\eta_4\rvert = \lvert\gamma_1\rvert$. $\zeta = "
-                r"(2^{(-1-2\lambda)/(1+\lambda)} + 2)/(1+\lambda)$ is Lemma 2's constant "
+                r"(2^{(-1-2\lambda)/(1+\lambda)}$ $+ 2)/(1+\lambda)$ is Lemma 2's constant "
                 r"$g(2^{g-2} + 2)$ at $g = 1/(1+\lambda)$, not one of Lemma 4. With $\eta_4 = "
                 r"\lceil\gamma_2\rfloor^{1/(1+\lambda)} - \gamma_1$ ($P_1 = \eta_4^2/2$) and "
                 r"$\lvert\gamma_2\rvert$ in place of $\lvert z_2\rvert$ it is Lemma 2 with $a = "
@@ -130,20 +130,22 @@ ERRATA = [
      "shown_in": "notebooks/30_stability", "section": "proof-steps"},
     {"id": "eq19-coefficients", "severity": "proof", "where": "Eq. (19); Eqs. (22)–(25)",
      "printed": r"$\dot P_2 \le -2\lvert\eta_2\rvert^{\frac{2+\lambda}{1+2\lambda}}$ $- "
-                r"\frac{k_2}{k_1}\lvert\eta_2\rvert^{\frac{1-\lambda}{1+2\lambda}}\operatorname{sign}(\eta_2)\,\eta_3$"
-                r" $+ \frac{\partial P_2}{\partial\eta_2}\frac{\dot\phi}{k_1}$",
+                r"\frac{k_2}{k_1}\lvert\eta_2\rvert^{\frac{1-\lambda}{1+2\lambda}}$ "
+                r"$\operatorname{sign}(\eta_2)\,\eta_3$ $+ \frac{\partial "
+                r"P_2}{\partial\eta_2}\frac{\dot\phi}{k_1}$",
      "finding": r"with the $P_2$ of (17) both terms of $\dot P_2$ carry "
                 r"$\frac{1+2\lambda}{1+\lambda}\frac{k_2}{k_1}$ and (19) fails for every gain; "
                 r"with the $P_2$ of (30) $\dot P_2 = "
                 r"-\frac{k_2}{k_1}\lvert\eta_2\rvert^{\frac{2+\lambda}{1+2\lambda}}$ $- "
-                r"\frac{k_2}{k_1}\lvert\eta_2\rvert^{\frac{1-\lambda}{1+2\lambda}}\operatorname{sign}(\eta_2)\,\eta_3$"
-                r" $+ \frac{\partial P_2}{\partial\gamma_2}\frac{\dot\phi}{k_1}$ exactly, so the "
-                r"printed $-2$ needs $k_2 \ge 2k_1$, a gain condition the proof does not state "
-                r"(Table 2 meets it). The perturbation term must be $\partial "
-                r"P_2/\partial\gamma_2$: taken as the derivative with respect to $\eta_2$ it lacks"
-                r" $d\eta_2/d\gamma_2$ and (19) fails; likewise $\partial P_1/\partial\eta_2$ in "
-                r"(22) and $\partial V_1/\partial\gamma_2$ in (23)–(25) are derivatives of $P_1$ "
-                r"and $V$ with respect to $\gamma_2$.",
+                r"\frac{k_2}{k_1}\lvert\eta_2\rvert^{\frac{1-\lambda}{1+2\lambda}}$ "
+                r"$\operatorname{sign}(\eta_2)\,\eta_3$ $+ \frac{\partial "
+                r"P_2}{\partial\gamma_2}\frac{\dot\phi}{k_1}$ exactly, so the printed $-2$ needs "
+                r"$k_2 \ge 2k_1$, a gain condition the proof does not state (Table 2 meets it). "
+                r"The perturbation term must be $\partial P_2/\partial\gamma_2$: taken as the "
+                r"derivative with respect to $\eta_2$ it lacks $d\eta_2/d\gamma_2$ and (19) fails;"
+                r" likewise $\partial P_1/\partial\eta_2$ in (22) and $\partial "
+                r"V_1/\partial\gamma_2$ in (23)–(25) are derivatives of $P_1$ and $V$ with respect"
+                r" to $\gamma_2$.",
      "shown_in": "notebooks/30_stability", "section": "proof-steps"},
     {"id": "eq20-eq22-epsilons", "severity": "proof", "where": "Eqs. (20), (22)",
      "printed": r"where $\varepsilon_1 > 0$ … where $\varepsilon_2 > 0$, $\varepsilon_3 > 0$",
@@ -171,8 +173,8 @@ ERRATA = [
                 r"$\lvert\dot\phi\rvert$ by $\mu_2 + \lvert c_2\rvert\mu_1$, which is at most "
                 r"$\mu_1 + \mu_2$ only if $\lvert c_2\rvert \le 1$: true for Table 2's $c_2 = 1$, "
                 "false for the Hurwitz reading of the surface that the simulations use. Derived "
-                r"as the residual of the law's cancellation, $\phi = c_2(\hat a - a) + "
-                r"c_3(\hat\jmath - d\hat a/dt) + (\hat A\tau + \hat b - d\hat\jmath/dt)$ has a "
+                r"as the residual of the law's cancellation, $\phi = c_2(\hat a - a)$ $+ "
+                r"c_3(\hat\jmath - d\hat a/dt)$ $+ (\hat A\tau + \hat b - d\hat\jmath/dt)$ has a "
                 "third, jerk-level term weighted by $c_3$ that (11) lacks, whose derivative "
                 "Assumption 1 does not bound.",
      "shown_in": "notebooks/30_stability", "section": "proof-steps"},
@@ -180,7 +182,7 @@ ERRATA = [
      "printed": r"$\dot V(\gamma_1, \gamma_2) < -\lambda H(\gamma_1, \gamma_2) < 0$",
      "finding": r"$\lambda < 0$ makes $-\lambda H$ positive, so the printed chain is false at "
                 r"every point. What (26) and (28) give is $\dot V \le -\sigma H$ outside $D_1$ "
-                r"(there $\frac{\alpha(\mu_1+\mu_2)}{k_1}H^{(1-\lambda)/(2+\lambda)} \le "
+                r"(there $\frac{\alpha(\mu_1+\mu_2)}{k_1}H^{(1-\lambda)/(2+\lambda)}$ $\le "
                 r"(1-\sigma)H$), which holds at every sampled point outside $D_1$ for the $V$ of "
                 "(30) and Table 2's gains.",
      "shown_in": "notebooks/30_stability", "section": "proof-steps"},

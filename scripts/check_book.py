@@ -633,16 +633,21 @@ const spec = (arguments.length > 1 && arguments[0]) || {symbols: {}, rest: '↑'
   const html = document.documentElement;
   out.page = {scroll: html.scrollWidth, client: html.clientWidth};
   out.wide = [];
+  const flagged = new Set();   // what lies inside a table already reported is not reported again
   for (const el of col.querySelectorAll('table, mjx-container, div.math, figure, img')) {
     if (el.closest('pre, div.highlight, div.cell_input')) continue;
+    if (el.tagName !== 'TABLE' && flagged.has(el.closest('table'))) continue;
     const box = el.getBoundingClientRect();
     if (!box.width) continue;                      // not displayed
     // inline math is measured by its box alone: MathJax's glyphs overhang an inline box
     const inline = el.tagName === 'MJX-CONTAINER' && el.getAttribute('display') !== 'true';
     const scrolls = !inline && el.clientWidth > 0 && el.scrollWidth > el.clientWidth + 2;
     const past = box.right > right + 2;
-    if (scrolls || past) out.wide.push({what: what(el), scroll: el.scrollWidth, client: el.clientWidth,
-                                        width: Math.round(box.width), past: Math.round(box.right - right)});
+    if (scrolls || past) {
+      if (el.tagName === 'TABLE') flagged.add(el);
+      out.wide.push({what: what(el), scrolls, scroll: el.scrollWidth, client: el.clientWidth,
+                     width: Math.round(box.width), past: Math.round(box.right - right)});
+    }
   }
   // Every cell that shows a verdict (its text starts with a verdict's symbol, alone or with
   // its word, a seed count or a dagger; "↑" first for an abstract row): its classes and colour.
@@ -772,7 +777,7 @@ def _width_problems(state) -> list[str]:
         problems.append(f"the page scrolls sideways: {page['scroll']} px of content in a "
                         f"{page['client']} px window")
     for w in state.get("wide", []):
-        if w["scroll"] > w["client"] + 1 and w["client"] > 0:
+        if w.get("scrolls"):
             problems.append(f"{w['what']} is wider than its column: {w['scroll']} px of content "
                             f"in {w['client']} px, behind a sideways scroll")
         else:
