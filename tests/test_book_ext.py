@@ -71,3 +71,27 @@ def test_the_book_numbers_its_own_equations_with_a_B(eq):
     assert '<span class="eqno">(B1)<a class="headerlink"' in out
     assert '<span class="eqno">(B2.3)</span>' in out
     assert "\\tag{12}" in out and "(4) in prose" in out
+
+
+def _glossary_terms():
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "book" / "glossary.md").read_text()
+    block = text.split("```{glossary}", 1)[1].split("```", 1)[0]
+    return {line.strip() for line in block.splitlines() if line.strip() and not line.startswith(" ")}
+
+
+def test_the_glossary_defines_the_words_of_the_matrices_and_their_legend():
+    """Every {term} the legend links, every kind of column the matrices show, the history
+    column's label and every verdict are glossary terms."""
+    import re
+
+    from flexexo.reproduction.rules import VERDICTS
+    from flexexo.reproduction.scenarios import SCENARIOS
+    from flexexo.reproduction.tables import legend
+
+    terms = _glossary_terms()
+    linked = {m.split("<")[-1].rstrip(">").strip() for m in re.findall(r"\{term\}`([^`]+)`", legend())}
+    want = linked | {"rung", "reading", "scenario", "holds up to"} | set(VERDICTS)
+    want |= {s.label for s in SCENARIOS if s.kind == "history"}
+    assert want <= terms, sorted(want - terms)
