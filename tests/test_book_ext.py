@@ -52,8 +52,8 @@ def test_mark_adds_the_classes_and_keeps_the_rest(vc):
     out = vc.mark(body)
     assert '<td class="text-center verdict verdict-reproduced">' in out
     assert "<td>3.4</td>" in out
-    assert '<td style="background:#fff" class="verdict verdict-not-testable verdict-rests">' in out
-    assert '<td class="verdict verdict-inconclusive">' in out
+    assert '<td style="background:#fff" class="verdict verdict-not-testable verdict-rests verdict-short">' in out
+    assert '<td class="verdict verdict-inconclusive verdict-short">' in out
     assert re.sub(r' class="[^"]*"', "", out) == re.sub(r' class="[^"]*"', "", body)
 
 

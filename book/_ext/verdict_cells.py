@@ -5,7 +5,7 @@ A table cell (``<td>``) of any page whose text starts with a verdict's label of
 alone followed by nothing, a space, a seed count or a dagger (the landing page's matrix
 shows symbols only), gets the classes ``verdict verdict-<name>`` (``verdict-not-testable``);
 a cell that shows the verdict of the row an abstract row rests on ("↑ ✔") gets
-``verdict-rests`` besides. The table generators need not know: the pages are marked
+``verdict-rests`` besides, and a cell of a symbol and a count alone ``verdict-short``. The table generators need not know: the pages are marked
 as they are written, and ``verdicts.css``, written into the book's ``_static`` from
 :data:`flexexo.reproduction.tables.COLOURS`, colours the classes, so every verdict has
 one colour on every page.
@@ -18,6 +18,9 @@ from flexexo.reproduction.rules import VERDICT_LABELS
 from flexexo.reproduction.tables import COLOURS
 
 CSS_NAME = "verdicts.css"
+#: A cell of at most this many characters ("✘ 17/20 †") is a matrix's symbol cell, marked
+#: ``verdict-short``: it is kept on one line and narrow.
+SHORT = 9
 _REST = VERDICT_LABELS["see row"].split(" ", 1)[0]           # ↑
 _LABELS = {v: label for v, label in VERDICT_LABELS.items() if v != "see row"}
 _SYMBOLS = {label.split(" ", 1)[0]: v for v, label in _LABELS.items()}
@@ -56,7 +59,9 @@ def mark(body: str) -> str:
         if found is None:
             return m.group(0)
         verdict, rests = found
-        classes = ["verdict", slug(verdict)] + (["verdict-rests"] if rests else [])
+        text = " ".join(html.unescape(_TAG.sub("", inner)).split())
+        classes = (["verdict", slug(verdict)] + (["verdict-rests"] if rests else [])
+                   + (["verdict-short"] if len(text) <= SHORT else []))
         have = re.search(r'\bclass="([^"]*)"', attrs)
         if have:
             attrs = (attrs[:have.start(1)] + " ".join([have.group(1)] + classes)

@@ -230,8 +230,9 @@ class Matrix:
         cols = [s for s in self.scenarios if s.kind in kinds]
         key = "; ".join(f"**{short[s.key]}** {md_cell(s.label)}" + ("" if self.is_plausible(s.key) else " ⚠")
                         for s in cols)
-        return (f"Columns: {key}. *Up to*: the last rung up to which the claim is reproduced on every "
-                "rung. ⚠ fails the plausibility check (greyed on the landing page, counted nowhere).")
+        return (f"Columns: {key}. *Up to*: the last rung of the ladder (R1 …, as in the ladder's "
+                "table) up to which the claim is reproduced on every rung. ⚠ fails the plausibility "
+                "check (greyed on the landing page, counted nowhere).")
 
     def to_markdown(self, kinds=("rung", "history"), links: bool = True, revised=(), short: bool = False) -> str:
         """The matrix as a Markdown table, for the columns of the given kinds.
@@ -262,7 +263,9 @@ class Matrix:
         names = self.short_labels(kinds) if short else {s.key: md_cell(s.label) for s in cols}
         label = lambda s: names[s.key] + ("" if self.is_plausible(s.key) else  # noqa: E731
                                           (" ⚠" if short else " ⚠ implausible"))
-        rungs = {s.label: names[s.key] for s in cols} if short else {}
+        # "up to" names a rung by the ladder's short heading, whichever columns are shown
+        rungs = {s.label: h for s in self.scenarios for k, h in self.short_labels(("rung",)).items()
+                 if s.key == k} if short else {}
         head = ("| claim | paper | " + " | ".join(label(s) for s in cols) +
                 f" | {'up to' if short else 'holds up to'} |\n|---|---|" + "---|" * len(cols) + "---|\n")
         lines = []
