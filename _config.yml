@@ -29,6 +29,7 @@ sphinx:
   local_extensions:
     page_scripts: book/_ext
     verdict_cells: book/_ext
+    table_cells: book/_ext
     equation_numbers: book/_ext
   extra_extensions:
     - sphinx-mathjax-offline

@@ -95,3 +95,20 @@ def test_the_glossary_defines_the_words_of_the_matrices_and_their_legend():
     want = linked | {"rung", "reading", "scenario", "holds up to"} | set(VERDICTS)
     want |= {s.label for s in SCENARIOS if s.kind == "history"}
     assert want <= terms, sorted(want - terms)
+
+
+@pytest.fixture(scope="module")
+def tc(load_module):
+    return load_module("book/_ext/table_cells.py")
+
+
+def test_cells_of_short_words_keep_them_whole(tc):
+    body = ("<table><tr><th>severity</th><th>a very long name flexexo.reproduction.report.headline</th>"
+            '</tr><tr><td class="x">none</td><td>lost at 1.46 s</td><td><p>R1</p></td><td></td></tr></table>')
+    out = tc.whole_words(body)
+    assert '<th class="words-whole">severity</th>' in out
+    assert "<th>a very long name flexexo.reproduction.report.headline</th>" in out
+    assert '<td class="x words-whole short-cell">none</td>' in out
+    assert '<td class="words-whole">lost at 1.46 s</td>' in out
+    assert '<td class="words-whole short-cell"><p>R1</p></td>' in out
+    assert "<td></td>" in out
