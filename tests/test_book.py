@@ -61,28 +61,13 @@ def test_book_builds_every_chapter(built_book):
         assert (built_book / f"{page}.html").exists(), page
 
 
-#: The case chapters, whose tables are being restructured: what the checks find on them is
-#: reported (as an expected failure) rather than failing the suite. Empty this when they
-#: pass.
-RESTRUCTURED = ("notebooks/11_case1.html", "notebooks/12_case2.html", "notebooks/13_case3.html",
-                "notebooks/14_case4.html")
-
-
-def _split(problems):
-    """(problems elsewhere, problems on the restructured case chapters)."""
-    theirs = [p for p in problems if p.startswith(tuple(f"{page}: " for page in RESTRUCTURED))]
-    return [p for p in problems if p not in theirs], theirs
-
-
 def test_book_passes_the_static_checks(built_book, load_module):
     """Scripts and math are local; no page shows stderr, a traceback or a warning;
     no page lacks the figures its notebook draws; no page but the API reference shows a
     claim id or bookkeeping, or a table symbol its page does not explain; every glued
     value shows as glued and nothing on its page contradicts it (scripts/check_book.py)."""
-    problems, theirs = _split(load_module("scripts/check_book.py").check(str(built_book)))
+    problems = load_module("scripts/check_book.py").check(str(built_book))
     assert problems == [], "\n".join(problems)
-    if theirs:
-        pytest.xfail("the case chapters, being restructured:\n" + "\n".join(theirs))
 
 
 def test_api_reference_lists_every_public_name(built_book):
@@ -140,15 +125,13 @@ def test_every_page_in_a_headless_browser(built_book, load_module):
             pytest.fail(f"FLEXEXO_REQUIRE_BROWSER=1, but {why}")
         pytest.skip(why)
     timings = {}
-    problems, theirs = _split(check_book.browse(built_book, landing="book/intro.html", timings=timings))
+    problems = check_book.browse(built_book, landing="book/intro.html", timings=timings)
     pages = {p.relative_to(built_book).as_posix() for p in check_book.pages_of(built_book)}
     assert set(timings) == pages, "not every page was opened"
     slowest = max(timings, key=timings.get)
     assert problems == [], "\n".join(problems) + (
         f"\n({len(timings)} pages in {sum(timings.values()):.1f} s; slowest {slowest}, "
         f"{timings[slowest]:.1f} s)")
-    if theirs:
-        pytest.xfail("the case chapters, being restructured:\n" + "\n".join(theirs))
 
 
 def test_the_report_prints_to_one_pdf_linked_from_the_landing_page(built_book, tmp_path, load_module):

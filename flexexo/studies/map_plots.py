@@ -4,7 +4,7 @@
 verdict at every grid point (the colours of the book's verdict matrix,
 :data:`flexexo.reproduction.tables.COLOURS`), the implausible region hatched and bounded by
 each plausibility criterion that fails (:data:`flexexo.reproduction.plausibility.PLAUSIBILITY_CRITERIA`),
-the paper's stated conditions as lines (:attr:`flexexo.studies.unknowns.Unknown.paper`) and
+the paper's stated conditions as lines (``paper`` of :class:`flexexo.studies.unknowns.Unknown`) and
 the scorecard's columns that lie in the map's plane as numbered markers
 (:func:`flexexo.studies.map_report.scorecard_points`). :func:`plot_points` draws the runs behind a few points, to
 check that a point's verdict says what its runs show.

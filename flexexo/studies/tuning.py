@@ -90,7 +90,7 @@ class Evaluator:
     The loop of each case is built once around the rung's plant, sensor, friction, torque
     limit and the case's faults; a candidate is the same loop with the controller that the
     rung's :class:`~flexexo.reproduction.assumptions.Assumptions` build with its gains
-    (:func:`settings_of`). Candidates run side by side on the batch engine's lanes, each
+    (:func:`~flexexo.studies.tuning_space.settings_of`). Candidates run side by side on the batch engine's lanes, each
     giving what :func:`~flexexo.sim.simulation.simulate` gives it alone, bit for bit.
 
     Parameters
@@ -189,7 +189,7 @@ class Evaluator:
         Returns
         -------
         numpy.ndarray, shape (len(controllers),)
-            The mean over the cases of :func:`run_cost` if every case finished, else
+            The mean over the cases of :func:`~flexexo.studies.tuning_space.run_cost` if every case finished, else
             ``LOST_BASE + LOST_SLOPE·(1 − S)`` with ``S`` the mean part of the horizons
             survived.
         """
@@ -355,7 +355,7 @@ def run_tuning(spec, out, *, workers: int = 2, compile: bool = True) -> "Tuning"
     ------
     ValueError
         If ``workers`` is not a positive integer, ``out`` holds files this function did not
-        write, or as :func:`load_tuning_spec`.
+        write, or as :func:`~flexexo.studies.tuning_spec.load_tuning_spec`.
     """
     import multiprocessing
     import shutil

@@ -51,7 +51,7 @@ class TuningSpec:
     rung : str
         Key of a deterministic scenario (one seed).
     cases : tuple of str
-        The tuning cases, some of :data:`TUNING_CASES`.
+        The tuning cases, some of :data:`~flexexo.studies.tuning_space.TUNING_CASES`.
     controllers : tuple of str
         Some of ``"pid"``, ``"stsmc"``, ``"istsmc"``.
     seeds : tuple of int

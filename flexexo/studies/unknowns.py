@@ -5,7 +5,7 @@ sliding surface is, how fine the encoders are, how much friction the motors have
 the controllers' model is and how long the sample time may be. Each is one :class:`Unknown`
 of :data:`UNKNOWNS`: how a value of it is set on a scenario's
 :class:`~flexexo.reproduction.assumptions.Assumptions` (:meth:`Unknown.apply`), where a scenario
-lies along it (:meth:`Unknown.coordinate`), and where the paper states it (:attr:`Unknown.paper`).
+lies along it (:meth:`Unknown.coordinate`), and where the paper states it (``Unknown.paper``).
 
 A scenario of the verdict matrix lies in a map's plane when its assumptions equal the map's
 base once the fields of the map's two unknowns are set back to the base's
@@ -157,7 +157,7 @@ class Unknown:
     reader : callable
         ``reader(a, base) -> float or None``, what :meth:`coordinate` calls.
     linthresh : float or None
-        The linear range of a ``"symlog"`` axis, in :attr:`unit`.
+        The linear range of a ``"symlog"`` axis, in ``unit``.
     """
 
     name: str
@@ -179,7 +179,7 @@ class Unknown:
         a : Assumptions
             The map's base.
         value : float
-            In :attr:`unit`.
+            In ``unit``.
 
         Returns
         -------
@@ -206,7 +206,7 @@ class Unknown:
         Returns
         -------
         float or None
-            In :attr:`unit`; None if ``a`` lies off this axis (a surface that is not a
+            In ``unit``; None if ``a`` lies off this axis (a surface that is not a
             triple pole, a friction law not the base's, exact angles on the encoder axis).
         """
         return self.reader(a, base)
