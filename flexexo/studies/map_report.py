@@ -19,7 +19,7 @@ from flexexo.reproduction.claims import claim
 from flexexo.reproduction.rules import VERDICTS
 
 __all__ = ["ClaimRegion", "claim_regions", "region_sentence", "map_markdown", "claims_markdown",
-           "headline", "load_maps", "maps_folder", "varying_claims", "uniform_claims",
+           "ClaimReach", "claim_reach", "headline", "load_maps", "maps_folder", "varying_claims", "uniform_claims",
            "assumptions_markdown", "example_points", "scorecard_points", "MAPS_FOLDER",
            "EXTENTS"]
 
@@ -408,6 +408,58 @@ def claims_markdown(tables: dict) -> str:
     return head + "\n" + "\n".join(rows)
 
 
+@dataclass(frozen=True)
+class ClaimReach:
+    """Where one claim holds over the plausible points of every map that judges it.
+
+    Attributes
+    ----------
+    claim : str
+        The claim's id.
+    extent : str
+        One of :data:`EXTENTS`, over all the maps' plausible points together.
+    held, plausible : int
+        Plausible points where it holds, and plausible points, over the maps.
+    maps_held, maps : int
+        Maps with a plausible point where it holds, and maps with a plausible point.
+    deciders : tuple of str
+        The unknowns along which its verdict changes on some map, sorted.
+    """
+
+    claim: str
+    extent: str
+    held: int
+    plausible: int
+    maps_held: int
+    maps: int
+    deciders: tuple
+
+
+def claim_reach(tables: dict | None = None) -> dict:
+    """Per claim, where it holds over all the maps' plausible points (:class:`ClaimReach`).
+
+    Parameters
+    ----------
+    tables : dict, optional
+        ``{map name: table}``; by default :func:`load_maps`.
+
+    Returns
+    -------
+    dict
+        ``{claim id: ClaimReach}``, in the claims' order.
+    """
+    tables = load_maps() if tables is None else tables
+    out = {}
+    for cid, regions in _across(tables).items():
+        regions = [r for r in regions if r.plausible]
+        held, total = sum(r.held for r in regions), sum(r.plausible for r in regions)
+        extent = ("no plausible point" if not regions else "whole" if held == total
+                  else "nowhere" if held == 0 else "part")
+        out[cid] = ClaimReach(cid, extent, held, total, sum(1 for r in regions if r.held),
+                              len(regions), tuple(sorted({d for r in regions for d in r.deciders})))
+    return out
+
+
 def headline(tables: dict | None = None) -> list:
     """One line per claim: where it holds over all the maps' plausible points.
 
@@ -421,25 +473,20 @@ def headline(tables: dict | None = None) -> list:
     list of str
         ``"<claim>: holds on the whole plausible region of every map"``, ``"… holds on
         part of the plausible region (n of N points over k maps; decided by …)"`` or
-        ``"… holds nowhere plausible on any map"``, in the claims' order.
+        ``"… holds nowhere plausible on any map"``, in the claims' order
+        (:func:`claim_reach`).
     """
-    tables = load_maps() if tables is None else tables
     out = []
-    for cid, regions in _across(tables).items():
-        regions = [r for r in regions if r.plausible]
+    for cid, r in claim_reach(tables).items():
         text = claim(cid).text
-        if not regions:
+        if r.extent == "no plausible point":
             out.append(f"{text}: no map has a plausible point")
-            continue
-        held, total = sum(r.held for r in regions), sum(r.plausible for r in regions)
-        deciders = sorted({d for r in regions for d in r.deciders})
-        if held == total:
+        elif r.extent == "whole":
             out.append(f"{text}: holds on the whole plausible region of every map")
-        elif held == 0:
+        elif r.extent == "nowhere":
             out.append(f"{text}: holds nowhere plausible on any map")
         else:
-            maps = sum(1 for r in regions if r.held)
-            by = f"; decided by {', '.join(deciders)}" if deciders else ""
-            out.append(f"{text}: holds on part of the plausible region ({held} of {total} points, "
-                       f"on {maps} of {len(regions)} maps{by})")
+            by = f"; decided by {', '.join(r.deciders)}" if r.deciders else ""
+            out.append(f"{text}: holds on part of the plausible region ({r.held} of {r.plausible} "
+                       f"points, on {r.maps_held} of {r.maps} maps{by})")
     return out

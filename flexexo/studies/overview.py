@@ -1,0 +1,99 @@
+"""What the studies say of each claim, beside the scorecard: the base rung, the maps, the tuning.
+
+The landing page and the scorecard show each claim three ways: its verdict on the ladder's
+base (the verdict matrix), where it holds over the plausible points of the verdict maps
+(:func:`flexexo.studies.map_report.claim_reach`), and its verdict with every controller tuned
+by the same procedure (:func:`flexexo.studies.tuning_verdicts.judge_tuned`), a column that,
+like any, counts only if it passes the plausibility check.
+"""
+from __future__ import annotations
+
+from flexexo.reproduction.claims import CLAIMS
+from flexexo.reproduction.matrix import Matrix, md_cell
+from flexexo.reproduction.rules import VERDICT_LABELS
+
+__all__ = ["with_tuned_column", "overview_markdown"]
+
+
+def with_tuned_column(matrix: Matrix, tuned) -> Matrix:
+    """The verdict matrix with the tuned column as its last scenario (kind ``"tuned"``).
+
+    Parameters
+    ----------
+    matrix : Matrix
+        The reproduction's verdict matrix.
+    tuned : flexexo.studies.tuning_verdicts.TunedColumn
+        The claims judged with the tuned gains.
+
+    Returns
+    -------
+    Matrix
+        A new matrix: ``matrix``'s scenarios, verdicts and plausibility, and the tuned
+        column's; ``matrix`` itself is left as it was.
+
+    Raises
+    ------
+    ValueError
+        If ``matrix`` already has a column of the tuned column's key, or the two do not
+        judge the same claims.
+    """
+    key = tuned.scenario.key
+    if any(s.key == key for s in matrix.scenarios):
+        raise ValueError(f"matrix: expected no column {key!r} yet, got one")
+    if set(tuned.verdicts) != set(matrix.verdicts):
+        raise ValueError(f"tuned: expected verdicts of the matrix's {len(matrix.verdicts)} claims, "
+                         f"got {len(tuned.verdicts)} (differing: "
+                         f"{sorted(set(tuned.verdicts) ^ set(matrix.verdicts))})")
+    return Matrix(list(matrix.scenarios) + [tuned.scenario],
+                  {cid: {**row, key: tuned.verdicts[cid]} for cid, row in matrix.verdicts.items()},
+                  {**matrix.plausibility, key: tuned.plausibility})
+
+
+def _reach_cell(reach) -> str:
+    if reach is None:
+        return "— (on no map)"
+    if reach.extent == "no plausible point":
+        return "— (no plausible point)"
+    where = f"{reach.held} of {reach.plausible} points, {reach.maps_held} of {reach.maps} maps"
+    if reach.extent == "whole":
+        return f"everywhere ({where})"
+    if reach.extent == "nowhere":
+        return f"nowhere ({where})"
+    by = f"; decided by {', '.join(reach.deciders)}" if reach.deciders else ""
+    return f"in part ({where}{by})"
+
+
+def overview_markdown(matrix: Matrix, reach: dict, tuned, base: str = "designed") -> str:
+    """Markdown: per claim, its verdict on the base, where it holds on the maps, and tuned.
+
+    Parameters
+    ----------
+    matrix : Matrix
+        The reproduction's verdict matrix.
+    reach : dict
+        ``{claim id: ClaimReach}`` (:func:`flexexo.studies.map_report.claim_reach`).
+    tuned : flexexo.studies.tuning_verdicts.TunedColumn
+        The claims judged with the tuned gains.
+    base : str
+        The scenario key of the base rung.
+
+    Returns
+    -------
+    str
+        A table, one row per claim of the paper's cases and contributions (the abstract's
+        rest on them): the claim, its verdict on ``base``, where it holds over the maps'
+        plausible points ("everywhere", "in part", "nowhere", with the points and the
+        unknowns that decide it), and its verdict with tuned gains, marked ⚠ when the tuned
+        column fails the plausibility check (then it counts nowhere).
+    """
+    flag = "" if tuned.plausibility.get("plausible", True) else " ⚠"
+    head = ("| claim | as designed | where it holds on the maps | tuned gains" + flag + " |\n"
+            "|---|---|---|---|")
+    rows = []
+    for c in CLAIMS:
+        if c.rests_on is not None:
+            continue
+        rows.append(f"| {md_cell(c.text)} | {VERDICT_LABELS[matrix.verdicts[c.id][base].verdict]} | "
+                    f"{_reach_cell(reach.get(c.id))} | "
+                    f"{VERDICT_LABELS[tuned.verdicts[c.id].verdict]}{flag} |")
+    return head + "\n" + "\n".join(rows)
