@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from flexexo.reproduction.claims import CLAIMS
+from flexexo.reproduction.claims import CLAIMS, claim
 from flexexo.reproduction.matrix import judge_all
 from flexexo.reproduction.reproduce import run_scenario
 from flexexo.reproduction.rules import VERDICT_LABELS
@@ -369,7 +369,7 @@ def summary(tuning, table2: dict, tuned: TunedColumn) -> str:
     out.append(f"Of the {len(COMPARATIVE)} comparative claims, Table 2's gains reproduce "
                f"{len(a)} and the tuned gains {len(b)}; "
                + (f"{len(moved)} {'verdict moves' if len(moved) == 1 else 'verdicts move'}: "
-                  + "; ".join(f"{cid} from {VERDICT_LABELS[table2[cid].verdict]} to "
+                  + "; ".join(f"“{claim(cid).text}” from {VERDICT_LABELS[table2[cid].verdict]} to "
                               f"{VERDICT_LABELS[tuned.verdicts[cid].verdict]}" for cid in moved)
                   + "." if moved else "no verdict moves."))
     return "\n\n".join(out)
