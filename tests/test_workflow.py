@@ -62,3 +62,13 @@ def test_the_workflow_is_valid_against_the_vendored_schema(tmp_path):
     assert _validate(broken).returncode != 0
     broken.write_text(WORKFLOW.read_text().replace("  workflow_dispatch:", "  on_every_full_moon:"))
     assert _validate(broken).returncode != 0
+
+
+def test_the_book_command_executes_every_page_against_the_current_code():
+    """Sphinx rereads only the pages whose source changed, so after a change of the package an
+    incremental build would keep pages executed against the old code: the book command removes
+    Sphinx's saved environment before it builds."""
+    lines = [ln.strip() for ln in (ROOT / "scripts" / "book.sh").read_text().splitlines()
+             if ln.strip() and not ln.strip().startswith("#")]
+    build = next(i for i, ln in enumerate(lines) if ln.startswith("jupyter-book build"))
+    assert "rm -rf _build/.doctrees" in lines[:build], lines
