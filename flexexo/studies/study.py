@@ -1,23 +1,24 @@
-"""A study of either kind, from one TOML file: a sweep of runs or a verdict map.
+"""A study of any kind, from one TOML file: a sweep of runs, a verdict map or a Monte Carlo study.
 
 ``[study] kind`` tells them apart: ``"sweep"`` (the default) is a grid of runs with their
 metrics (:mod:`flexexo.studies.spec`, :mod:`flexexo.studies.sweep`); ``"verdicts"`` is a
 grid of points of two unknowns with the claims judged at each
 (:mod:`flexexo.studies.mapspec`, :mod:`flexexo.studies.maps`). :func:`load_spec` and
-:func:`run_sweep` take either, so that ``python -m flexexo sweep SPEC --out DIR`` runs both.
+:func:`run_sweep` take either, so that ``python -m flexexo sweep SPEC --out DIR`` runs both;
+``"montecarlo"`` is the claims judged on drawn plants (:mod:`flexexo.studies.montecarlo`).
 """
 from __future__ import annotations
 
 from pathlib import Path
 
-from flexexo.studies import maps, sweep
+from flexexo.studies import maps, montecarlo, sweep
 from flexexo.studies.mapspec import KIND, VerdictMapSpec, verdict_spec_from_dict
 from flexexo.studies.spec import StudySpec, spec_from_dict
 
 __all__ = ["load_spec", "run_sweep", "KINDS"]
 
 #: The kinds of study, by ``[study] kind``.
-KINDS = ("sweep", KIND)
+KINDS = ("sweep", KIND, montecarlo.KIND)
 
 
 def _read(path) -> dict:
@@ -50,10 +51,12 @@ def load_spec(path):
 
     Returns
     -------
-    StudySpec or VerdictMapSpec
+    StudySpec, VerdictMapSpec or MonteCarloSpec
         :func:`flexexo.studies.spec.spec_from_dict`'s spec for a sweep (``[study] kind``
         absent or ``"sweep"``), :func:`flexexo.studies.mapspec.verdict_spec_from_dict`'s
-        for ``kind = "verdicts"``.
+        for ``kind = "verdicts"``,
+        :func:`flexexo.studies.montecarlo.montecarlo_spec_from_dict`'s for
+        ``kind = "montecarlo"``.
 
     Raises
     ------
@@ -64,6 +67,8 @@ def load_spec(path):
         If the file cannot be read.
     """
     data = _read(path)
+    if _kind(data) == montecarlo.KIND:
+        return montecarlo.montecarlo_spec_from_dict(data)
     if _kind(data) == KIND:
         return verdict_spec_from_dict(data)
     study = {k: v for k, v in data["study"].items() if k != "kind"} if "study" in data else None
@@ -76,7 +81,7 @@ def run_sweep(spec, out, *, workers: int = 2, scheduler=None, progress: bool = T
 
     Parameters
     ----------
-    spec : StudySpec, VerdictMapSpec or path-like
+    spec : StudySpec, VerdictMapSpec, MonteCarloSpec or path-like
         The study, or its TOML file (copied to ``out/spec.toml``).
     out : path-like
         The output folder (see :func:`flexexo.studies.sweep.run_sweep` and
@@ -100,12 +105,16 @@ def run_sweep(spec, out, *, workers: int = 2, scheduler=None, progress: bool = T
     ValueError
         As the kind's function; for a verdict map also a ``scheduler``, which it cannot use.
     """
-    kind = spec.kind if isinstance(spec, VerdictMapSpec) else (
+    kind = spec.kind if isinstance(spec, (VerdictMapSpec, montecarlo.MonteCarloSpec)) else (
         "sweep" if isinstance(spec, StudySpec) else _kind(_read(spec)))
-    if kind == KIND:
+    if kind in (KIND, montecarlo.KIND):
         if scheduler is not None:
-            raise ValueError(f"scheduler: a verdict map runs on local processes only, got "
+            what = "a verdict map" if kind == KIND else "a Monte Carlo study"
+            raise ValueError(f"scheduler: {what} runs on local processes only, got "
                              f"{scheduler!r}")
+        if kind == montecarlo.KIND:
+            return montecarlo.run_montecarlo(spec, out, workers=workers, progress=progress,
+                                             max_chunks=max_chunks)
         return maps.run_map(spec, out, workers=workers, progress=progress, max_chunks=max_chunks)
     if not isinstance(spec, StudySpec) and "kind" in (_read(spec).get("study") or {}):
         spec = load_spec(spec)  # the sweep's own reader knows no kind key

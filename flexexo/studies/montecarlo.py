@@ -1,0 +1,528 @@
+"""Monte Carlo robustness: the claims judged on many plants drawn around one scenario.
+
+A verdict map (:mod:`flexexo.studies.maps`) moves two unknowns on a grid; a Monte Carlo
+study draws every plant parameter the controllers do not know at once, within a stated
+:class:`Uncertainty`, and judges the claims on each drawn plant with
+:func:`flexexo.studies.maps.judge_point` (the scorecard's rules and the plausibility check;
+nothing of the rules is written here).
+
+**The plants.** Plant ``i`` of a study is the base's
+:class:`~flexexo.reproduction.assumptions.Assumptions` with ``plant_factors`` on the link
+masses ``m1``, ``m2``, the link lengths ``l1``, ``l2`` (each with its centre of mass ``lc1``,
+``lc2`` by the same factor: in the printed point-mass model the mass sits at the link's end),
+the reflected motor inertias ``J1``, ``J2`` and the spring rates ``K1``, ``K2``, and with the
+motor friction :data:`~flexexo.reproduction.assumptions.PLATFORM_FRICTION` scaled by a drawn
+``friction_factor``. Each factor is ``1 + h·u`` with ``u`` uniform on [-1, 1] and ``h`` the
+uncertainty's half-width for its group; the friction factor is uniform on [0, its maximum].
+The draws come from one :class:`numpy.random.Generator` seeded with the study's seed, one
+row of :data:`DRAWN` per plant in plant order, so that plant ``i`` is the same in every
+study of the same seed and uncertainty however many plants it has (:func:`draws`).
+
+**The file** (``python -m flexexo sweep SPEC --out DIR`` runs it)::
+
+    [study]
+    kind = "montecarlo"        # required
+    name = "realistic"         # required: a label
+    rung = "designed"          # the scenario the plants are drawn around
+    uncertainty = "realistic"  # a key of UNCERTAINTIES
+    plants = 1000              # number of plants
+    seed = 20230101            # seed of the one Generator
+    chunk_size = 50            # plants per chunk file (the unit of resumption)
+    claims = ["C4-torque"]     # optional; default every claim a verdict map judges
+
+The folder is laid out as a verdict map's (``spec.toml``, ``study.json`` with the version
+and the code fingerprint, ``chunks/chunk-NNNNN.parquet``, ``results.parquet``,
+``manifest.json``). **Columns**: ``plant`` (its index), one column per :data:`DRAWN` factor
+(dimensionless), then :func:`~flexexo.studies.maps.judge_point`'s columns.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from flexexo.reproduction.assumptions import PLATFORM_FRICTION, Assumptions
+from flexexo.reproduction.claims import CLAIMS, claim
+from flexexo.reproduction.scenarios import SCENARIOS, scenario
+from flexexo.studies.mapspec import DEFAULT_CLAIMS, PLAUSIBILITY_CASES
+
+__all__ = ["Uncertainty", "REALISTIC", "TENTH", "UNCERTAINTIES", "DRAWN", "KIND", "FORMAT",
+           "MonteCarloSpec", "montecarlo_spec_from_dict", "draws", "run_montecarlo",
+           "load_montecarlo"]
+
+#: ``[study] kind`` of a Monte Carlo study.
+KIND = "montecarlo"
+#: Version of the layout of a Monte Carlo study's ``study.json`` and table.
+FORMAT = "flexexo.montecarlo/1"
+#: The drawn factors, in the order of a plant's row of draws: the plant parameters each
+#: multiplies (``l1`` and ``l2`` carry ``lc1`` and ``lc2``), then the friction's factor.
+DRAWN = ("m1", "m2", "l1", "l2", "J1", "J2", "K1", "K2", "friction_factor")
+#: The uncertainty group of each drawn plant factor.
+GROUP = {"m1": "masses", "m2": "masses", "l1": "lengths", "l2": "lengths",
+         "J1": "inertias", "J2": "inertias", "K1": "springs", "K2": "springs"}
+#: The plant fields each drawn length factor also multiplies.
+CARRIED = {"l1": ("l1", "lc1"), "l2": ("l2", "lc2")}
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """How far each parameter the controllers do not know may lie from their model.
+
+    Attributes
+    ----------
+    name : str
+    masses, lengths, inertias, springs : float
+        Relative half-widths (dimensionless, 0.05 is ±5 %) of the uniform factors on the
+        link masses, the link lengths, the reflected motor inertias and the spring rates.
+    friction : float
+        Largest factor (dimensionless) on the platform's motor friction; drawn uniform on
+        [0, friction].
+    why : str
+        The reasons for these sizes.
+    """
+
+    name: str
+    masses: float
+    lengths: float
+    inertias: float
+    springs: float
+    friction: float
+    why: str
+
+    def __post_init__(self):
+        for key in ("masses", "lengths", "inertias", "springs"):
+            h = getattr(self, key)
+            if not (isinstance(h, (int, float)) and 0.0 <= h < 1.0):
+                raise ValueError(f"{key}: expected a relative half-width in [0, 1), got {h!r}")
+        if not (isinstance(self.friction, (int, float)) and 0.0 <= self.friction < math.inf):
+            raise ValueError(f"friction: expected a finite factor >= 0, got {self.friction!r}")
+
+    def half_width(self, name: str) -> float:
+        """The relative half-width of the factor on plant parameter ``name`` (a :data:`GROUP` key)."""
+        return float(getattr(self, GROUP[name]))
+
+
+#: The realistic size, fixed before any run. Masses ±5 %: a link weighed in parts is known
+#: to about 1 %, but cables, fasteners and the cuffs the paper's Section 4 leaves out are not,
+#: and the "+ parametric error" rung's +10 % (a strapped-in limb) is twice it. Lengths ±2 %
+#: (about 7 mm of l1 = 0.35 m): the axes are measured to a millimetre, but in the point-mass
+#: model the length also places the mass, whose centre is known far less well. Motor
+#: inertias ±10 %: rotor and gearhead inertias come from data sheets, to about 10 %, and the
+#: reducer's ratio squared is exact. Spring rates ±10 %: the usual tolerance of a torsion
+#: spring's rate. Friction from none to the assumed platform's (Section 4 names no friction).
+REALISTIC = Uncertainty(
+    "realistic", masses=0.05, lengths=0.02, inertias=0.10, springs=0.10, friction=1.0,
+    why="masses ±5 % (parts weighed to ~1 %, cables, fasteners and cuffs not; half the "
+        "parametric-error rung's +10 %), lengths ±2 % (axes measured to a millimetre, the "
+        "point mass's place far less well), motor inertias ±10 % (data sheets), spring rates "
+        "±10 % (a torsion spring's usual tolerance), friction from none to the assumed "
+        "platform's")
+#: A tenth of :data:`REALISTIC` in every group, fixed with it before any run: an
+#: identification far better than a platform's to show where the base breaks (the verdict
+#: maps found ±0.5 % forearm mass or a tenth of the platform friction enough).
+TENTH = Uncertainty(
+    "tenth", masses=0.005, lengths=0.002, inertias=0.01, springs=0.01, friction=0.1,
+    why="a tenth of the realistic size in every group: an identification far better than "
+        "a platform's, to show whether the base holds when the plant is almost its model")
+#: The uncertainties a spec may name.
+UNCERTAINTIES = {u.name: u for u in (REALISTIC, TENTH)}
+
+DEFAULT_CHUNK_SIZE = 50
+_KEYS = ("kind", "name", "rung", "uncertainty", "plants", "seed", "chunk_size", "claims")
+
+
+def draws(seed: int, plants: int) -> np.ndarray:
+    """The uniform draws of the first ``plants`` plants, one row each (dimensionless).
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the one :class:`numpy.random.Generator`, >= 0.
+    plants : int
+        Number of rows, >= 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(plants, len(DRAWN))``, uniform on [0, 1); row ``i`` depends only on the
+        seed and ``i`` (the generator fills rows in order).
+    """
+    return np.random.default_rng(seed).random((plants, len(DRAWN)))
+
+
+@dataclass(frozen=True)
+class MonteCarloSpec:
+    """A checked Monte Carlo study: what :func:`montecarlo_spec_from_dict` returns.
+
+    Attributes
+    ----------
+    name : str
+    rung : str
+        Key of the scenario the plants are drawn around.
+    uncertainty : Uncertainty
+    plants : int
+        Number of plants.
+    seed : int
+        Seed of the one generator of the draws.
+    claims : tuple of str
+        Claim ids judged on every plant.
+    chunk_size : int
+        Plants per chunk file.
+    """
+
+    name: str
+    rung: str
+    uncertainty: Uncertainty
+    plants: int
+    seed: int
+    claims: tuple = DEFAULT_CLAIMS
+    chunk_size: int = DEFAULT_CHUNK_SIZE
+    scheduler = None  # runs on local processes only
+    kind = KIND
+    cases = PLAUSIBILITY_CASES
+
+    @property
+    def size(self) -> int:
+        """Number of plants."""
+        return self.plants
+
+    @property
+    def n_chunks(self) -> int:
+        """``ceil(plants / chunk_size)``."""
+        return -(-self.plants // self.chunk_size)
+
+    def base(self) -> Assumptions:
+        """The rung's assumptions, with the platform's friction to scale.
+
+        Returns
+        -------
+        Assumptions
+            At ``friction_factor = 0`` it integrates as the rung without friction.
+        """
+        a = scenario(self.rung).assumptions
+        if a.friction is not None and a.friction != PLATFORM_FRICTION:
+            raise ValueError(f"rung: expected a scenario without friction or with the "
+                             f"platform's, got {self.rung!r} with {a.friction!r}")
+        return a.replace(friction=PLATFORM_FRICTION, friction_factor=0.0)
+
+    def factors(self, start: int = 0, stop: int | None = None) -> np.ndarray:
+        """The drawn factors of plants ``start`` to ``stop`` (excluded), dimensionless.
+
+        Parameters
+        ----------
+        start, stop : int
+            Plant indices; ``stop`` defaults to :attr:`plants`.
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape ``(stop - start, len(DRAWN))``, columns as :data:`DRAWN`.
+        """
+        stop = self.plants if stop is None else stop
+        u = draws(self.seed, stop)[start:stop]
+        unc = self.uncertainty
+        half = np.array([unc.half_width(n) for n in DRAWN[:-1]])
+        out = np.empty_like(u)
+        out[:, :-1] = 1.0 + half * (2.0 * u[:, :-1] - 1.0)
+        out[:, -1] = unc.friction * u[:, -1]
+        return out
+
+    def plant(self, factors) -> Assumptions:
+        """The assumptions of a plant with the given factors (a row of :meth:`factors`).
+
+        Parameters
+        ----------
+        factors : sequence of float
+            One factor per :data:`DRAWN` name, dimensionless.
+
+        Returns
+        -------
+        Assumptions
+        """
+        base = self.base()
+        f = dict(zip(DRAWN, (float(x) for x in factors), strict=True))
+        pf = dict(base.plant_factors)
+        for name in DRAWN[:-1]:
+            for field in CARRIED.get(name, (name,)):
+                pf[field] = pf.get(field, 1.0) * f[name]
+        return base.replace(plant_factors=tuple(sorted(pf.items())),
+                            friction_factor=f["friction_factor"])
+
+    def describe(self) -> dict:
+        """The study as plain data, every default filled in (its hash covers all of it).
+
+        Returns
+        -------
+        dict
+            ``{"study": {...}, "uncertainty": {...}}``.
+        """
+        u = self.uncertainty
+        return {"study": {"kind": KIND, "name": self.name, "rung": self.rung,
+                          "uncertainty": u.name, "plants": self.plants, "seed": self.seed,
+                          "chunk_size": self.chunk_size, "claims": list(self.claims)},
+                "uncertainty": {k: getattr(u, k) for k in
+                                ("masses", "lengths", "inertias", "springs", "friction", "why")}}
+
+    def digest(self) -> str:
+        """SHA-256 of :meth:`describe` as canonical JSON (64 hex digits)."""
+        text = json.dumps(self.describe(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _int(value, path: str, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise ValueError(f"{path}: expected an integer >= {low}, got {value!r}")
+    return value
+
+
+def montecarlo_spec_from_dict(data: dict) -> MonteCarloSpec:
+    """Check a Monte Carlo study's TOML data (the module's format) and build its spec.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML: one ``[study]`` table.
+
+    Returns
+    -------
+    MonteCarloSpec
+
+    Raises
+    ------
+    ValueError
+        Naming the key's path: an unknown key, a missing name, an unknown rung, uncertainty
+        or claim, a count that is not a positive integer.
+
+    Examples
+    --------
+    >>> s = montecarlo_spec_from_dict({"study": {"kind": "montecarlo", "name": "x",
+    ...                                          "uncertainty": "tenth", "plants": 3}})
+    >>> s.size, s.factors().shape
+    (3, (3, 9))
+    """
+    if not isinstance(data, dict) or set(data) - {"study"} or not isinstance(data.get("study"), dict):
+        raise ValueError(f"spec: expected one [study] table, got {sorted(data) if isinstance(data, dict) else data!r}")
+    s = data["study"]
+    unknown = sorted(set(s) - set(_KEYS))
+    if unknown:
+        raise ValueError(f"study.{unknown[0]}: unknown key; expected one of {list(_KEYS)}")
+    if s.get("kind") != KIND:
+        raise ValueError(f"study.kind: expected {KIND!r}, got {s.get('kind')!r}")
+    name = s.get("name")
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"study.name: expected a non-empty string, got {name!r}")
+    rung = s.get("rung", "designed")
+    if rung not in {sc.key for sc in SCENARIOS}:
+        raise ValueError(f"study.rung: expected a scenario key, got {rung!r}")
+    unc = s.get("uncertainty")
+    if unc not in UNCERTAINTIES:
+        raise ValueError(f"study.uncertainty: expected one of {list(UNCERTAINTIES)}, got {unc!r}")
+    known = {c.id for c in CLAIMS if c.rests_on is None and c.case != "sampling"}
+    claims = s.get("claims", list(DEFAULT_CLAIMS))
+    if not isinstance(claims, list) or not claims or any(c not in known for c in claims):
+        raise ValueError(f"study.claims: expected a non-empty list of ids among "
+                         f"{sorted(known)}, got {claims!r}")
+    order = [c.id for c in CLAIMS]
+    spec = MonteCarloSpec(name=name, rung=rung, uncertainty=UNCERTAINTIES[unc],
+                          plants=_int(s.get("plants"), "study.plants", 1),
+                          seed=_int(s.get("seed", 0), "study.seed", 0),
+                          claims=tuple(sorted(set(claims), key=order.index)),
+                          chunk_size=_int(s.get("chunk_size", DEFAULT_CHUNK_SIZE),
+                                          "study.chunk_size", 1))
+    spec.base()  # a rung with another friction fails here, before any run
+    for cid in spec.claims:
+        claim(cid)
+    return spec
+
+
+def load_montecarlo_spec(path) -> MonteCarloSpec:
+    """Read and check a Monte Carlo study's TOML file (the module's format).
+
+    Parameters
+    ----------
+    path : path-like
+
+    Returns
+    -------
+    MonteCarloSpec
+
+    Raises
+    ------
+    ValueError
+        If the file is not valid UTF-8 TOML, or as :func:`montecarlo_spec_from_dict`.
+    """
+    import tomllib
+
+    try:
+        data = tomllib.loads(Path(path).read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ValueError(f"spec: not a valid UTF-8 TOML file: {exc}") from None
+    return montecarlo_spec_from_dict(data)
+
+
+def _task(args):
+    from flexexo.studies.maps import judge_point
+
+    spec, index, factors = args
+    return {"plant": index, **dict(zip(DRAWN, (float(x) for x in factors))),
+            **judge_point(spec.plant(factors), spec.claims, spec.cases)}
+
+
+def _study_json(spec: MonteCarloSpec, fingerprint: str, done: int) -> bytes:
+    from flexexo._version import __version__
+
+    units = {"plant": "", **{n: "" for n in DRAWN}, "seeds": "", "plausible": "", "fails": "",
+             "max_windup_rad": "rad", "max_torque_Nm": "N·m", "max_motor_speed_rad_s": "rad/s"}
+    units.update({f"{c}:{k}": claim(c).unit for c in spec.claims for k in ("value", "low", "high")})
+    body = {"format": FORMAT, "kind": KIND, "name": spec.name, "version": __version__,
+            "fingerprint": fingerprint, "spec_sha256": spec.digest(), "spec": spec.describe(),
+            "size": spec.size, "chunk_size": spec.chunk_size, "n_chunks": spec.n_chunks,
+            "chunks_done": done, "complete": done == spec.n_chunks, "units": units}
+    return (json.dumps(body, indent=1, ensure_ascii=False) + "\n").encode()
+
+
+def _render(spec: MonteCarloSpec) -> str:
+    d = spec.describe()["study"]
+    return "[study]\n" + "".join(f"{k} = {json.dumps(v, ensure_ascii=False)}\n"
+                                  for k, v in d.items())
+
+
+def run_montecarlo(spec, out, *, workers: int = 2, progress: bool = True,
+                   max_chunks: int | None = None):
+    """Run a Monte Carlo study into ``out``, or finish the one there: the results.
+
+    Parameters
+    ----------
+    spec : MonteCarloSpec or path-like
+        The study, or its TOML file (copied to ``out/spec.toml``).
+    out : path-like
+        The output folder: new, empty, or written by an earlier run of the same spec under
+        the same code, whose finished chunks are kept.
+    workers : int
+        Local processes, >= 1; each judges whole plants.
+    progress : bool
+        Show a progress bar (only where stderr is a terminal).
+    max_chunks : int, optional
+        Stop after writing this many chunks (a rerun finishes the study).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per plant written so far, in plant order; the module's columns.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument: ``out`` holding files not written by a study or changed since,
+        or a study of other code or another spec; ``workers`` or ``max_chunks`` not a
+        positive integer.
+    """
+    import contextlib
+    import multiprocessing
+
+    from tqdm import tqdm
+
+    from flexexo.studies.sweep import (CHUNKS, RESULTS, STUDY, _chunk_name, _fingerprint,
+                                       _Folder, _open, _pandas, _parquet)
+
+    text = None
+    if not isinstance(spec, MonteCarloSpec):
+        text = Path(spec).read_text(encoding="utf-8")
+        spec = load_montecarlo_spec(spec)
+    for name, value in (("workers", workers), ("max_chunks", max_chunks)):
+        if value is None and name == "max_chunks":
+            continue
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{name}: expected a positive integer, got {value!r}")
+    out = Path(out)
+    fingerprint = _fingerprint()
+    listed, study = _open(out, spec, fingerprint)
+    (out / CHUNKS).mkdir(parents=True, exist_ok=True)
+    folder = _Folder(out, listed)
+    spec_bytes = (text if text is not None else _render(spec)).encode("utf-8")
+    done = {c for c in range(spec.n_chunks)
+            if _chunk_name(c) in folder.listed and (out / _chunk_name(c)).is_file()}
+    if study is None or folder.listed.get("spec.toml") != hashlib.sha256(spec_bytes).hexdigest():
+        folder.commit({"spec.toml": spec_bytes, STUDY: _study_json(spec, fingerprint, len(done))})
+    todo = [c for c in range(spec.n_chunks) if c not in done][:max_chunks]
+    show = progress and sys.stderr is not None and sys.stderr.isatty()
+    local = workers > 1 and "fork" in multiprocessing.get_all_start_methods() and todo
+    factors = spec.factors()
+    pd = _pandas()
+    with contextlib.ExitStack() as stack:
+        pool = (stack.enter_context(multiprocessing.get_context("fork").Pool(workers))
+                if local else None)
+        bar = stack.enter_context(tqdm(total=spec.size, disable=not show, desc=spec.name,
+                                       unit="plant", file=sys.stderr))
+        for c in todo:
+            start = c * spec.chunk_size
+            stop = min(spec.size, start + spec.chunk_size)
+            tasks = [(spec, i, factors[i]) for i in range(start, stop)]
+            rows = pool.map(_task, tasks, chunksize=1) if pool is not None else list(map(_task, tasks))
+            df = pd.DataFrame(rows)
+            for col in ("plant", "seeds"):
+                df[col] = df[col].astype(np.int64)
+            done.add(c)
+            folder.commit({_chunk_name(c): _parquet(df),
+                           STUDY: _study_json(spec, fingerprint, len(done))})
+            bar.update(len(rows))
+    if len(done) == spec.n_chunks and RESULTS not in folder.listed:
+        table = pd.concat([pd.read_parquet(out / _chunk_name(c), engine="pyarrow")
+                           for c in range(spec.n_chunks)], ignore_index=True)
+        folder.commit({RESULTS: _parquet(table)})
+    return load_montecarlo(out, partial=True)
+
+
+def load_montecarlo(out, partial: bool = False):
+    """The results of a Monte Carlo study written by :func:`run_montecarlo`.
+
+    Parameters
+    ----------
+    out : path-like
+        The study's folder.
+    partial : bool
+        Give the chunks written so far if the study is not complete.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``results.parquet`` (or the chunks so far); ``attrs["study"]`` holds ``study.json``
+        and ``attrs["spec"]`` the :class:`MonteCarloSpec`.
+
+    Raises
+    ------
+    ValueError
+        If ``out`` holds no Monte Carlo study, or it is not complete and ``partial`` is false.
+    """
+    from flexexo.studies.sweep import RESULTS, STUDY, _chunk_name, _pandas
+
+    pd = _pandas()
+    out = Path(out)
+    try:
+        study = json.loads((out / STUDY).read_text())
+    except (OSError, ValueError):
+        raise ValueError(f"out: expected a folder written by run_montecarlo, got {str(out)!r}, "
+                         f"which holds no readable {STUDY}") from None
+    if study.get("format") != FORMAT:
+        raise ValueError(f"out: expected a Monte Carlo study ({FORMAT}), got "
+                         f"{study.get('format')!r} in {str(out)!r}")
+    spec = montecarlo_spec_from_dict({"study": study["spec"]["study"]})
+    if (out / RESULTS).is_file() and study.get("complete"):
+        table = pd.read_parquet(out / RESULTS, engine="pyarrow")
+    elif partial:
+        chunks = [out / _chunk_name(c) for c in range(study["n_chunks"])
+                  if (out / _chunk_name(c)).is_file()]
+        table = (pd.concat([pd.read_parquet(p, engine="pyarrow") for p in chunks],
+                           ignore_index=True) if chunks else pd.DataFrame())
+    else:
+        raise ValueError(f"out: the study in {str(out)!r} is not complete "
+                         f"({study.get('chunks_done')} of {study.get('n_chunks')} chunks); "
+                         f"rerun run_montecarlo to finish it, or pass partial=True")
+    table.attrs["study"] = study
+    table.attrs["spec"] = spec
+    return table
