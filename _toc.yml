@@ -33,6 +33,7 @@ parts:
   - caption: Where each claim holds
     chapters:
       - file: notebooks/60_maps
+      - file: notebooks/61_montecarlo
       - file: notebooks/62_tuning
   - caption: Back matter
     chapters:

@@ -103,7 +103,18 @@ class Uncertainty:
             raise ValueError(f"friction: expected a finite factor >= 0, got {self.friction!r}")
 
     def half_width(self, name: str) -> float:
-        """The relative half-width of the factor on plant parameter ``name`` (a :data:`GROUP` key)."""
+        """The relative half-width of the factor on one plant parameter.
+
+        Parameters
+        ----------
+        name : str
+            A key of :data:`GROUP` (``"m1"``, ..., ``"K2"``).
+
+        Returns
+        -------
+        float
+            Dimensionless (0.05 is ±5 %).
+        """
         return float(getattr(self, GROUP[name]))
 
 
@@ -269,7 +280,13 @@ class MonteCarloSpec:
                                 ("masses", "lengths", "inertias", "springs", "friction", "why")}}
 
     def digest(self) -> str:
-        """SHA-256 of :meth:`describe` as canonical JSON (64 hex digits)."""
+        """SHA-256 of :meth:`describe` as canonical JSON.
+
+        Returns
+        -------
+        str
+            64 hex digits.
+        """
         text = json.dumps(self.describe(), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
 
