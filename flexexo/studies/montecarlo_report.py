@@ -26,7 +26,7 @@ from flexexo.reproduction.rules import VERDICTS
 
 __all__ = ["wilson", "Z95", "MONTECARLO_FOLDER", "STUDIES", "montecarlo_folder",
            "load_studies", "claim_fractions", "fractions_markdown", "uncertainty_markdown",
-           "lost_fractions", "headline", "plot_fractions", "plot_ecdfs", "example_plants",
+           "lost_fractions", "fail_counts", "headline", "MEASURES", "plot_fractions", "plot_ecdfs", "plot_factors", "example_plants",
            "plot_plants"]
 
 #: The two-sided 95 % quantile of the standard normal distribution.
@@ -231,6 +231,25 @@ def lost_fractions(table) -> dict:
     return out
 
 
+def fail_counts(table) -> dict:
+    """How many plants fail each plausibility criterion (a plant may fail several).
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        A study's results.
+
+    Returns
+    -------
+    dict
+        ``{what fails: plants}``, as ``fails`` names it, most frequent first.
+    """
+    from collections import Counter
+
+    c = Counter(part for text in table["fails"] for part in text.split("; ") if part)
+    return dict(c.most_common())
+
+
 def headline(tables: dict) -> list:
     """Sentences computed from the studies: plausibility, lost runs and each claim's share.
 
@@ -251,9 +270,11 @@ def headline(tables: dict) -> list:
         n = lf["plants"]
         k, p, lo, hi = lf["plausible"]
         kl, pl, lol, hil = lf["all lost"]
+        fails = fail_counts(t)
+        why = "; ".join(f"{what}: {c} ({_pct(c / n)})" for what, c in fails.items())
         out.append(f"Study `{name}`: {k} of {n} plants are plausible ({_pct(p)}, 95 % interval "
                    f"{_pct(lo)} to {_pct(hi)}); on {kl} ({_pct(pl)}) every run of Cases 1–4 is "
-                   f"lost.")
+                   f"lost. Plants failing each plausibility criterion: {why or 'none'}.")
         f = claim_fractions(t, plausible_only=True)
         held = f[f["reproduced"] > 0]
         if not k:
@@ -302,10 +323,11 @@ def plot_fractions(tables: dict, plausible_only: bool = False):
             w = f[f"{v}:fraction"].fillna(0.0).to_numpy()
             ax.barh(y, w, left=left, color=_COLOURS[v], edgecolor="#777", lw=0.3, label=v)
             left += w
-        lo, hi = f["reproduced:low"].to_numpy(), f["reproduced:high"].to_numpy()
-        ax.errorbar(np.nan_to_num(f["reproduced:fraction"].to_numpy()), y,
-                    xerr=[np.nan_to_num(f["reproduced:fraction"] - lo),
-                          np.nan_to_num(hi - f["reproduced:fraction"])],
+        p = np.nan_to_num(f["reproduced:fraction"].to_numpy())
+        lo = np.nan_to_num(f["reproduced:low"].to_numpy())
+        hi = np.nan_to_num(f["reproduced:high"].to_numpy())
+        # rounding can put an end a hair on the wrong side of the fraction
+        ax.errorbar(p, y, xerr=[np.maximum(p - lo, 0.0), np.maximum(hi - p, 0.0)],
                     fmt="none", ecolor="k", capsize=2, lw=0.8)
         ax.set_yticks(y, f["claim"], fontsize=7)
         ax.set_xlim(0, 1)
@@ -317,8 +339,15 @@ def plot_fractions(tables: dict, plausible_only: bool = False):
     return fig
 
 
+#: The plausibility measures drawn with the claims' values: (column, label, unit).
+MEASURES = (("max_windup_rad", "largest spring wind-up", "rad"),
+            ("max_torque_Nm", "largest torque", "N·m"),
+            ("max_motor_speed_rad_s", "largest motor speed", "rad/s"))
+
+
 def plot_ecdfs(tables: dict, claims=None, ncols: int = 4, panel: float = 2.6):
-    """The empirical distribution of each claim's measured value over the plants.
+    """The empirical distribution of the plausibility measures and of each claim's measured
+    value over the plants.
 
     Parameters
     ----------
@@ -326,6 +355,7 @@ def plot_ecdfs(tables: dict, claims=None, ncols: int = 4, panel: float = 2.6):
         ``{name: table}`` as :func:`load_studies` gives.
     claims : sequence of str, optional
         Claim ids; by default every claim with a finite value on some plant of some study.
+        The :data:`MEASURES` come first in every case.
     ncols : int
         Panels per row.
     panel : float
@@ -334,20 +364,25 @@ def plot_ecdfs(tables: dict, claims=None, ncols: int = 4, panel: float = 2.6):
     Returns
     -------
     matplotlib.figure.Figure
-        One panel per claim, one step curve per study: the fraction of all plants whose
-        value is at most x. Plants whose runs are lost (no finite value) never enter, so a
-        curve ends below 1 by the fraction of them, written in the legend.
+        One panel per measure and claim, one step curve per study: the fraction of all
+        plants whose value is at most x. Plants whose runs are lost (no finite value) never
+        enter, so a curve ends below 1 by the fraction of them, written in the legend; the
+        vertical axis ends a little above the highest curve.
     """
     import matplotlib.pyplot as plt
 
     if claims is None:
         claims = [c for c in next(iter(tables.values())).attrs["spec"].claims
                   if any(np.isfinite(t[f"{c}:value"]).any() for t in tables.values())]
-    nrows = -(-len(claims) // ncols)
+    panels = [(col, f"{label} [{unit}]") for col, label, unit in MEASURES]
+    panels += [(f"{c}:value", f"{c}" + (f" [{claim(c).unit}]" if claim(c).unit else ""))
+               for c in claims]
+    nrows = -(-len(panels) // ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(panel * ncols, 2.3 * nrows), squeeze=False)
-    for ax, cid in zip(axes.flat, claims):
+    for ax, (col, label) in zip(axes.flat, panels):
+        top = 0.0
         for name, t in tables.items():
-            v = t[f"{cid}:value"].to_numpy(dtype=float)
+            v = t[col].to_numpy(dtype=float)
             fin = np.sort(v[np.isfinite(v)])
             lost = 1.0 - fin.size / v.size
             if fin.size:
@@ -355,13 +390,13 @@ def plot_ecdfs(tables: dict, claims=None, ncols: int = 4, panel: float = 2.6):
                         where="post", lw=1.0, label=f"{name} ({_pct(lost)} no value)")
             else:
                 ax.plot([], [], label=f"{name} (no value)")
-        ax.set_ylim(0, 1)
-        unit = claim(cid).unit
-        ax.set_xlabel(f"{cid}" + (f" [{unit}]" if unit else ""), fontsize=7)
+            top = max(top, 1.0 - lost)
+        ax.set_ylim(0, min(1.0, max(1.15 * top, 0.01)))
+        ax.set_xlabel(label, fontsize=7)
         ax.set_ylabel("fraction of plants", fontsize=7)
         ax.tick_params(labelsize=6)
         ax.legend(fontsize=6)
-    for ax in list(axes.flat)[len(claims):]:
+    for ax in list(axes.flat)[len(panels):]:
         ax.set_visible(False)
     fig.tight_layout()
     return fig
@@ -428,5 +463,65 @@ def plot_plants(spec, plants, case: str = "case4", joint: int = 1):
         axp.set_ylabel(f"e{joint + 1} [deg]")
         axp.set_yscale("symlog", linthresh=0.1)
         axp.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def plot_factors(tables: dict, bins: int = 10):
+    """Per drawn factor, the fraction of plants on which some run of Cases 1–4 finishes.
+
+    Parameters
+    ----------
+    tables : dict
+        ``{name: table}`` as :func:`load_studies` gives.
+    bins : int
+        Equal-width bins over each factor's drawn range, >= 1.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per :data:`~flexexo.studies.montecarlo.DRAWN` factor, one curve per study
+        against the factor's relative position in its range (0 its low end, 1 its high
+        end): the fraction of the bin's plants that keep a run, with the Wilson 95 %
+        interval shaded. A factor that matters shows a slope; one that does not, a flat
+        line within its interval.
+    """
+    import matplotlib.pyplot as plt
+
+    from flexexo.studies.montecarlo import DRAWN
+
+    if isinstance(bins, bool) or not isinstance(bins, int) or bins < 1:
+        raise ValueError(f"bins: expected an integer >= 1, got {bins!r}")
+    ncols = 5
+    nrows = -(-len(DRAWN) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(2.4 * ncols, 2.2 * nrows), squeeze=False,
+                             sharey=True)
+    for ax, col in zip(axes.flat, DRAWN):
+        for name, t in tables.items():
+            u = t.attrs["spec"].uncertainty
+            lo, hi = ((0.0, u.friction) if col == "friction_factor"
+                      else (1 - u.half_width(col), 1 + u.half_width(col)))
+            pos = (t[col].to_numpy() - lo) / (hi - lo) if hi > lo else np.zeros(len(t))
+            kept = ~t["fails"].str.contains(NO_RUN, regex=False).to_numpy()
+            which = np.minimum((pos * bins).astype(int), bins - 1)
+            mid, frac, low, high = [], [], [], []
+            for b in range(bins):
+                m = which == b
+                if m.any():
+                    k, n = int(kept[m].sum()), int(m.sum())
+                    mid.append((b + 0.5) / bins)
+                    frac.append(k / n)
+                    low.append(wilson(k, n)[0])
+                    high.append(wilson(k, n)[1])
+            line, = ax.plot(mid, frac, lw=1.0, marker=".", label=name)
+            ax.fill_between(mid, low, high, color=line.get_color(), alpha=0.2, lw=0)
+        ax.set_title(col, fontsize=8)
+        ax.set_xlabel("place in its range", fontsize=7)
+        ax.tick_params(labelsize=6)
+        ax.set_ylim(0, 1)
+    for ax in list(axes.flat)[len(DRAWN):]:
+        ax.set_visible(False)
+    axes[0][0].set_ylabel("plants keeping a run", fontsize=7)
+    axes[0][0].legend(fontsize=6)
     fig.tight_layout()
     return fig
