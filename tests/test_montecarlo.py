@@ -144,3 +144,17 @@ def test_the_sweep_command_runs_a_montecarlo_study(tmp_path):
     t = mc.load_montecarlo(tmp_path / "out")
     assert list(t["plant"]) == [0, 1] and t.attrs["study"]["format"] == mc.FORMAT
     np.testing.assert_array_equal(t[list(mc.DRAWN)].to_numpy(), _spec("tenth").factors(0, 2))
+
+
+def test_fractions_among_plausible_plants_count_only_them():
+    t = mc.load_montecarlo(FOLDER / "tenth").copy()
+    t.attrs = dict(t.attrs)
+    # declare the first ten plants plausible: the fractions must then rest on those ten alone
+    t["plausible"] = t["plant"] < 10
+    f = mr.claim_fractions(t, plausible_only=True).set_index("claim")
+    for cid in t.attrs["spec"].claims:
+        head = t[cid].iloc[:10]
+        for v in mr.VERDICTS:
+            k = int((head == v).sum())
+            assert f.loc[cid, "n"] == 10 and f.loc[cid, v] == k
+            assert (f.loc[cid, f"{v}:low"], f.loc[cid, f"{v}:high"]) == mr.wilson(k, 10)
