@@ -51,8 +51,9 @@ from flexexo.reproduction.claims import CLAIMS, claim
 from flexexo.reproduction.scenarios import SCENARIOS, scenario
 from flexexo.studies.mapspec import DEFAULT_CLAIMS, PLAUSIBILITY_CASES
 
-__all__ = ["Uncertainty", "REALISTIC", "TENTH", "UNCERTAINTIES", "DRAWN", "KIND", "FORMAT",
-           "MonteCarloSpec", "montecarlo_spec_from_dict", "draws", "run_montecarlo",
+__all__ = ["Uncertainty", "REALISTIC", "TENTH", "UNCERTAINTIES", "DRAWN", "GROUP", "CARRIED", "KIND", "FORMAT",
+           "MonteCarloSpec", "montecarlo_spec_from_dict", "load_montecarlo_spec", "draws",
+           "run_montecarlo",
            "load_montecarlo"]
 
 #: ``[study] kind`` of a Monte Carlo study.
@@ -227,7 +228,7 @@ class MonteCarloSpec:
         Parameters
         ----------
         start, stop : int
-            Plant indices; ``stop`` defaults to :attr:`plants`.
+            Plant indices; ``stop`` defaults to the number of plants.
 
         Returns
         -------
