@@ -180,7 +180,7 @@ def fractions_markdown(table, plausible_only: bool = False) -> str:
     head = f"| claim ({n} plants) | " + " | ".join(VERDICTS) + " |"
     lines = [head, "|" + "---|" * (len(VERDICTS) + 1)]
     for _, r in f.iterrows():
-        lines.append(f"| {r['claim']}: {claim(r['claim']).text} | "
+        lines.append(f"| {claim(r['claim']).text} | "
                      + " | ".join(_interval(r, v) for v in VERDICTS) + " |")
     return "\n".join(lines)
 
@@ -283,7 +283,8 @@ def headline(tables: dict) -> list:
             out.append(f"Study `{name}`: no claim is reproduced on any plausible plant "
                        f"(each fraction below {_pct(wilson(0, k)[1])} at 95 %).")
         else:
-            parts = [f"{r['claim']} on {r['reproduced']} ({_interval(r, 'reproduced')})"
+            parts = [f"“{claim(r['claim']).text}” on {r['reproduced']} "
+                     f"({_interval(r, 'reproduced')})"
                      for _, r in held.iterrows()]
             out.append(f"Study `{name}`, among its {k} plausible plants: " + "; ".join(parts)
                        + f"; every other claim on none (below {_pct(wilson(0, k)[1])}).")
@@ -292,6 +293,12 @@ def headline(tables: dict) -> list:
 
 _COLOURS = {"reproduced": "#2e7d32", "partly": "#9ccc65", "inconclusive": "#bdbdbd",
             "not reproduced": "#c62828", "not testable": "#eeeeee"}
+
+
+def _wrap(text: str, width: int) -> str:
+    import textwrap
+
+    return "\n".join(textwrap.wrap(text, width))
 
 
 def plot_fractions(tables: dict, plausible_only: bool = False):
@@ -313,7 +320,7 @@ def plot_fractions(tables: dict, plausible_only: bool = False):
     """
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(tables), figsize=(4.6 * len(tables), 6.0), squeeze=False,
+    fig, axes = plt.subplots(1, len(tables), figsize=(5.4 * len(tables), 7.0), squeeze=False,
                              sharey=True)
     for ax, (name, t) in zip(axes[0], tables.items()):
         f = claim_fractions(t, plausible_only)
@@ -329,7 +336,7 @@ def plot_fractions(tables: dict, plausible_only: bool = False):
         # rounding can put an end a hair on the wrong side of the fraction
         ax.errorbar(p, y, xerr=[np.maximum(p - lo, 0.0), np.maximum(hi - p, 0.0)],
                     fmt="none", ecolor="k", capsize=2, lw=0.8)
-        ax.set_yticks(y, f["claim"], fontsize=7)
+        ax.set_yticks(y, [_wrap(claim(c).text, 48) for c in f["claim"]], fontsize=6)
         ax.set_xlim(0, 1)
         n = int(f["n"].iloc[0]) if len(f) else 0
         ax.set_title(f"{name}: {n} {'plausible ' if plausible_only else ''}plants", fontsize=9)
@@ -375,7 +382,8 @@ def plot_ecdfs(tables: dict, claims=None, ncols: int = 4, panel: float = 2.6):
         claims = [c for c in next(iter(tables.values())).attrs["spec"].claims
                   if any(np.isfinite(t[f"{c}:value"]).any() for t in tables.values())]
     panels = [(col, f"{label} [{unit}]") for col, label, unit in MEASURES]
-    panels += [(f"{c}:value", f"{c}" + (f" [{claim(c).unit}]" if claim(c).unit else ""))
+    panels += [(f"{c}:value", _wrap(claim(c).text, 40)
+                + (f" [{claim(c).unit}]" if claim(c).unit else ""))
                for c in claims]
     nrows = -(-len(panels) // ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(panel * ncols, 2.3 * nrows), squeeze=False)
@@ -425,7 +433,7 @@ def example_plants(table, cid: str) -> list:
         pick = good if len(good) else hit
         if len(pick):
             r = pick.iloc[0]
-            out.append((f"plant {int(r['plant'])}: {cid} {what} ({r[cid]}; "
+            out.append((f"plant {int(r['plant'])}: the claim {what} ({r[cid]}; "
                         f"{'plausible' if r['plausible'] else 'implausible'})", int(r["plant"])))
     return out
 
