@@ -186,7 +186,7 @@ def fractions_markdown(table, plausible_only: bool = False) -> str:
 
 
 def uncertainty_markdown(tables: dict) -> str:
-    """A Markdown table of each study's uncertainty, plants, seed and reasons.
+    """A Markdown table of each study's uncertainty, plants and seed, then its reasons.
 
     Parameters
     ----------
@@ -196,15 +196,18 @@ def uncertainty_markdown(tables: dict) -> str:
     Returns
     -------
     str
+        The table, then one line per study with its uncertainty's reasons.
     """
     lines = ["| study | masses | lengths | motor inertias | spring rates | friction factor "
-             "| plants | seed | why |", "|---|---|---|---|---|---|---|---|---|"]
+             "| plants | seed |", "|---|---|---|---|---|---|---|---|"]
     for name, t in tables.items():
         s = t.attrs["spec"]
         u = s.uncertainty
         lines.append(f"| {name} | ±{100 * u.masses:g} % | ±{100 * u.lengths:g} % "
                      f"| ±{100 * u.inertias:g} % | ±{100 * u.springs:g} % "
-                     f"| 0 to {u.friction:g} | {s.plants} | {s.seed} | {u.why} |")
+                     f"| 0 to {u.friction:g} | {s.plants} | {s.seed} |")
+    lines.append("")
+    lines += [f"- `{name}`: {t.attrs['spec'].uncertainty.why}." for name, t in tables.items()]
     return "\n".join(lines)
 
 
