@@ -10,8 +10,9 @@ every point by the scorecard's rules, in resumable chunks: :func:`run_map`, :fun
 takes a file of either kind (:func:`load_spec`, :func:`run_sweep`). The fair comparison:
 ``tuning_space`` (each controller's search space and the cost), ``tuning_spec`` (its TOML
 file), ``tuning`` (differential evolution on batched runs) and ``tuning_verdicts`` (the
-claims judged with the tuned gains). ``overview``: each claim on the base, over the maps and
-tuned, beside the scorecard. Pandas and pyarrow are
+claims judged with the tuned gains). ``montecarlo`` and ``montecarlo_report``: drawn plants of a stated
+uncertainty, each judged as a map's point, and the fractions on which each claim holds.
+``overview``: each claim on the base, over the maps and tuned, beside the scorecard. Pandas and pyarrow are
 needed to run or load a study (``pip install 'flexexo[studies]'``), not to import this layer.
 """
 from flexexo.studies.spec import Axis, Metrics, StudySpec, spec_from_dict
