@@ -212,7 +212,10 @@ def test_a_result_plots_its_angles_errors_and_torques():
         labels = [line.get_label() for line in ax[0, 0].get_lines()]
         assert labels == ["reference", "ISTSMC"]
         ref, q = ax[0, 0].get_lines()
-        np.testing.assert_allclose(ref.get_ydata(), np.degrees(res.q_ref[:, 1]))
+        # the reference over the run's samples, then on to the horizon (0.5 s) on their grid
+        n = len(res.t)
+        np.testing.assert_allclose(ref.get_ydata()[:n], np.degrees(res.q_ref[:, 1]))
+        assert ref.get_xdata()[-1] == pytest.approx(0.5)
         np.testing.assert_allclose(q.get_ydata(), np.degrees(res.q[:, 1]))
         np.testing.assert_allclose(ax[1, 0].get_lines()[0].get_ydata(), np.degrees(res.error[:, 1]))
         np.testing.assert_allclose(ax[2, 0].get_lines()[0].get_ydata(), res.tau[:, 1])

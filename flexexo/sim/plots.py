@@ -132,15 +132,15 @@ def plot_runs(results, labels, joint: int = 1, ax=None, title: str | None = None
     end = horizon if horizon is not None else max(
         [float(r.meta["T"]) for r in results if "T" in r.meta] or [float(longest.t[-1])])
     t_ref, q_ref = _reference(longest, joint, end)
-    ref_line, = ax[0].plot(t_ref, deg(q_ref), "k--", lw=1)
+    ref_line, = ax[0].plot(t_ref, deg(q_ref), "k--", lw=1, label="reference")
     handles, names = [ref_line], ["reference"]
     drawn = []  # per run: (series of the three panels, its times, stopped)
     for i, (res, label) in enumerate(zip(results, labels)):
         n = drawn_until(res)
         t = res.t[:n]
         series = (deg(res.q[:n, joint]), deg(res.error[:n, joint]), res.tau[:n, joint])
-        for a, y in zip(ax, series):
-            a.plot(t, y, color=f"C{i}", lw=1.3)
+        for a, y in zip(ax, series):  # each panel's line carries the run's label
+            a.plot(t, y, color=f"C{i}", lw=1.3, label=label)
         stopped = not res.ok
         drawn.append((series, t, stopped, i))
         handles.append(Line2D([], [], color=f"C{i}", lw=1.3, marker="x" if stopped else None,
