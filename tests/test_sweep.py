@@ -23,7 +23,7 @@ from flexexo.analysis import metrics
 from flexexo.control import ISTSMC, STSMC
 from flexexo.reproduction.scenarios import scenario, sine_reference, step_reference
 from flexexo.studies import load_spec, load_sweep, render_spec, run_sweep, spec_from_dict
-from flexexo.studies import sweep as sweep_module
+from flexexo.studies import store, sweep as sweep_module
 
 pd = pytest.importorskip("pandas")
 pytest.importorskip("pyarrow")
@@ -148,7 +148,7 @@ def test_a_changed_spec_or_code_is_refused_naming_what_changed(tmp_path, monkeyp
     changed["axis"][0]["values"] = [1.1, 1.2]
     with pytest.raises(ValueError, match=r"changed: axis\[0\]\.values\).*delete"):
         run_sweep(spec_from_dict(changed), out, progress=False)
-    monkeypatch.setattr(sweep_module, "_fingerprint", lambda: "0123456789abcdef")
+    monkeypatch.setattr(store, "_fingerprint", lambda: "0123456789abcdef")
     with pytest.raises(ValueError, match="other code .*this code 0123456789abcdef.*start over"):
         run_sweep(spec_from_dict(_spec()), out, progress=False)
     assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before

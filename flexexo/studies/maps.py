@@ -12,10 +12,10 @@ floors) and the point's plausibility with
 :func:`flexexo.reproduction.plausibility.plausibility` and
 :func:`~flexexo.reproduction.plausibility.plausible`. Nothing of the rules is written here.
 
-:func:`run_map` runs a map in chunks of points on local processes into a folder laid out
-as a sweep's (:mod:`flexexo.studies.sweep`: ``spec.toml``, ``study.json`` with the version
-and the code fingerprint, ``chunks/chunk-NNNNN.parquet``, ``results.parquet``,
-``manifest.json``), resumably; :func:`load_map` reads it back.
+:func:`run_map` runs a map in chunks of points on local processes into a study folder
+(:mod:`flexexo.studies.store`: ``spec.toml``, ``study.json`` with the version and the code
+fingerprint, ``chunks/chunk-NNNNN.parquet``, ``results.parquet``, ``manifest.json``),
+resumably; :func:`load_map` reads it back.
 
 **Columns** of the results, one row per point in grid order: ``point``, ``i``, ``j`` (the
 indices), the two unknowns (named as the axes, in their units), ``seeds``, ``plausible``,
@@ -30,7 +30,6 @@ where there is none) and ``<id>:reason``.
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
 
 from flexexo.reproduction.cases import case_numbers, run_case, run_record
@@ -38,8 +37,7 @@ from flexexo.reproduction.claims import claim, judge
 from flexexo.reproduction.numbers import CASE_NUMBERS, Plausibility, SeedNumbers
 from flexexo.reproduction.plausibility import PLAUSIBILITY_CRITERIA, plausibility, plausible
 from flexexo.studies.mapspec import VerdictMapSpec, verdict_spec_from_dict
-from flexexo.studies.sweep import (CHUNKS, RESULTS, STUDY, _chunk_name, _fingerprint, _Folder,
-                                   _open, _pandas, _parquet)
+from flexexo.studies import store
 
 __all__ = ["judge_point", "run_map", "load_map", "load_verdict_spec", "render_verdict_spec",
            "FORMAT", "MEASURE_COLUMNS", "FLAG_COLUMNS"]
@@ -124,8 +122,7 @@ def _task(args):
 def _frame(spec: VerdictMapSpec, start: int, rows: list):
     import numpy as np
 
-    pd = _pandas()
-    df = pd.DataFrame(rows)
+    df = store.pandas().DataFrame(rows)
     df.insert(0, "point", np.arange(start, start + len(rows), dtype=np.int64))
     for col in ("i", "j", "seeds"):
         df[col] = df[col].astype(np.int64)
@@ -170,39 +167,22 @@ def render_verdict_spec(spec: VerdictMapSpec) -> str:
     -------
     str
     """
-    import json
-
-    def val(v):
-        if isinstance(v, str):
-            return json.dumps(v, ensure_ascii=False)
-        if isinstance(v, list):
-            return "[" + ", ".join(val(x) for x in v) + "]"
-        return repr(v)
-
     d = spec.describe()
     lines = [f"# verdict map {spec.name!r}, as flexexo.studies read it", "[study]"]
-    lines += [f"{k} = {val(v)}" for k, v in d["study"].items()]
+    lines += [f"{k} = {store.toml_value(v)}" for k, v in d["study"].items()]
     if d["base"]:
-        lines += ["", "[base]"] + [f"{k} = {val(v)}" for k, v in d["base"].items()]
+        lines += ["", "[base]"] + [f"{k} = {store.toml_value(v)}" for k, v in d["base"].items()]
     for a in d["axis"]:
-        lines += ["", "[[axis]]"] + [f"{k} = {val(v)}" for k, v in a.items()]
+        lines += ["", "[[axis]]"] + [f"{k} = {store.toml_value(v)}" for k, v in a.items()]
     return "\n".join(lines) + "\n"
 
 
 def _study_json(spec: VerdictMapSpec, fingerprint: str, done: int) -> bytes:
-    import json
-
-    from flexexo._version import __version__
-
     units = {"point": "", "i": "", "j": "", "seeds": "", "plausible": "", "fails": "",
              "max_windup_rad": "rad", "max_torque_Nm": "N·m", "max_motor_speed_rad_s": "rad/s"}
     units.update({a.name: a.unknown.unit for a in spec.axes})
     units.update({f"{c}:{k}": claim(c).unit for c in spec.claims for k in ("value", "low", "high")})
-    body = {"format": FORMAT, "kind": spec.kind, "name": spec.name, "version": __version__,
-            "fingerprint": fingerprint, "spec_sha256": spec.digest(), "spec": spec.describe(),
-            "size": spec.size, "chunk_size": spec.chunk_size, "n_chunks": spec.n_chunks,
-            "chunks_done": done, "complete": done == spec.n_chunks, "units": units}
-    return (json.dumps(body, indent=1, ensure_ascii=False) + "\n").encode()
+    return store.study_json(spec, FORMAT, fingerprint, done, units, kind=spec.kind)
 
 
 def run_map(spec, out, *, workers: int = 2, progress: bool = True,
@@ -235,56 +215,20 @@ def run_map(spec, out, *, workers: int = 2, progress: bool = True,
         or a study of other code or another spec; ``workers`` or ``max_chunks`` not a
         positive integer.
     """
-    import contextlib
-    import hashlib
-    import multiprocessing
-
-    from tqdm import tqdm
-
     text = None
     if not isinstance(spec, VerdictMapSpec):
         text = Path(spec).read_text(encoding="utf-8")
         spec = load_verdict_spec(spec)
-    for name, value in (("workers", workers), ("max_chunks", max_chunks)):
-        if value is None and name == "max_chunks":
-            continue
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"{name}: expected a positive integer, got {value!r}")
-    out = Path(out)
-    fingerprint = _fingerprint()
-    listed, study = _open(out, spec, fingerprint)
-    (out / CHUNKS).mkdir(parents=True, exist_ok=True)
-    folder = _Folder(out, listed)
-    spec_bytes = (text if text is not None else render_verdict_spec(spec)).encode("utf-8")
-    done = {c for c in range(spec.n_chunks)
-            if _chunk_name(c) in folder.listed and (out / _chunk_name(c)).is_file()}
-    if study is None or folder.listed.get("spec.toml") != hashlib.sha256(spec_bytes).hexdigest():
-        folder.commit({"spec.toml": spec_bytes, STUDY: _study_json(spec, fingerprint, len(done))})
-    todo = [c for c in range(spec.n_chunks) if c not in done][:max_chunks]
-    show = progress and sys.stderr is not None and sys.stderr.isatty()
-    local = workers > 1 and "fork" in multiprocessing.get_all_start_methods() and todo
-    with contextlib.ExitStack() as stack:
-        pool = (stack.enter_context(multiprocessing.get_context("fork").Pool(workers))
-                if local else None)
-        bar = stack.enter_context(tqdm(total=spec.size, disable=not show, desc=spec.name,
-                                       unit="point", file=sys.stderr,
-                                       initial=spec.size - sum(min(spec.chunk_size, spec.size - c
-                                                                   * spec.chunk_size)
-                                                               for c in range(spec.n_chunks)
-                                                               if c not in done)))
-        for c in todo:
-            start = c * spec.chunk_size
-            tasks = [(spec, r) for r in spec.rows(start, min(spec.size, start + spec.chunk_size))]
-            rows = pool.map(_task, tasks, chunksize=1) if pool is not None else list(map(_task, tasks))
-            done.add(c)
-            folder.commit({_chunk_name(c): _parquet(_frame(spec, start, rows)),
-                           STUDY: _study_json(spec, fingerprint, len(done))})
-            bar.update(len(rows))
-    if len(done) == spec.n_chunks and RESULTS not in folder.listed:
-        pd = _pandas()
-        table = pd.concat([pd.read_parquet(out / _chunk_name(c), engine="pyarrow")
-                           for c in range(spec.n_chunks)], ignore_index=True)
-        folder.commit({RESULTS: _parquet(table)})
+
+    def chunk(start, stop, pool):
+        tasks = [(spec, r) for r in spec.rows(start, stop)]
+        return _frame(spec, start, pool.map(_task, tasks, chunksize=1) if pool is not None
+                      else list(map(_task, tasks)))
+
+    store.run_chunks(spec, out, spec_text=text if text is not None else render_verdict_spec(spec),
+                     study=lambda fingerprint, done: _study_json(spec, fingerprint, done),
+                     chunk=chunk, unit="point", workers=workers, progress=progress,
+                     max_chunks=max_chunks)
     return load_map(out, partial=True)
 
 
@@ -309,30 +253,6 @@ def load_map(out, partial: bool = False):
     ValueError
         If ``out`` holds no verdict map, or it is not complete and ``partial`` is false.
     """
-    import json
-
-    pd = _pandas()
-    out = Path(out)
-    try:
-        study = json.loads((out / STUDY).read_text())
-    except (OSError, ValueError):
-        raise ValueError(f"out: expected a folder written by run_map, got {str(out)!r}, which "
-                         f"holds no readable {STUDY}") from None
-    if study.get("format") != FORMAT:
-        raise ValueError(f"out: expected a verdict map ({FORMAT}), got {study.get('format')!r} "
-                         f"in {str(out)!r}")
-    spec = verdict_spec_from_dict(study["spec"])
-    if (out / RESULTS).is_file() and study.get("complete"):
-        table = pd.read_parquet(out / RESULTS, engine="pyarrow")
-    elif partial:
-        chunks = [out / _chunk_name(c) for c in range(study["n_chunks"])
-                  if (out / _chunk_name(c)).is_file()]
-        table = (pd.concat([pd.read_parquet(p, engine="pyarrow") for p in chunks],
-                           ignore_index=True) if chunks else pd.DataFrame())
-    else:
-        raise ValueError(f"out: the map in {str(out)!r} is not complete "
-                         f"({study.get('chunks_done')} of {study.get('n_chunks')} chunks); "
-                         f"rerun run_map to finish it, or pass partial=True")
-    table.attrs["study"] = study
-    table.attrs["spec"] = spec
+    table = store.load_table(out, FORMAT, "a verdict map", "run_map", partial)
+    table.attrs["spec"] = verdict_spec_from_dict(table.attrs["study"]["spec"])
     return table

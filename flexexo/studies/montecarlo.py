@@ -40,7 +40,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,6 +48,7 @@ import numpy as np
 from flexexo.reproduction.assumptions import PLATFORM_FRICTION, Assumptions
 from flexexo.reproduction.claims import CLAIMS, claim
 from flexexo.reproduction.scenarios import SCENARIOS, scenario
+from flexexo.studies import store
 from flexexo.studies.mapspec import DEFAULT_CLAIMS, PLAUSIBILITY_CASES
 
 __all__ = ["Uncertainty", "REALISTIC", "TENTH", "UNCERTAINTIES", "DRAWN", "GROUP", "CARRIED", "KIND", "FORMAT",
@@ -392,21 +392,15 @@ def _task(args):
 
 
 def _study_json(spec: MonteCarloSpec, fingerprint: str, done: int) -> bytes:
-    from flexexo._version import __version__
-
     units = {"plant": "", **{n: "" for n in DRAWN}, "seeds": "", "plausible": "", "fails": "",
              "max_windup_rad": "rad", "max_torque_Nm": "N·m", "max_motor_speed_rad_s": "rad/s"}
     units.update({f"{c}:{k}": claim(c).unit for c in spec.claims for k in ("value", "low", "high")})
-    body = {"format": FORMAT, "kind": KIND, "name": spec.name, "version": __version__,
-            "fingerprint": fingerprint, "spec_sha256": spec.digest(), "spec": spec.describe(),
-            "size": spec.size, "chunk_size": spec.chunk_size, "n_chunks": spec.n_chunks,
-            "chunks_done": done, "complete": done == spec.n_chunks, "units": units}
-    return (json.dumps(body, indent=1, ensure_ascii=False) + "\n").encode()
+    return store.study_json(spec, FORMAT, fingerprint, done, units, kind=KIND)
 
 
 def _render(spec: MonteCarloSpec) -> str:
     d = spec.describe()["study"]
-    return "[study]\n" + "".join(f"{k} = {json.dumps(v, ensure_ascii=False)}\n"
+    return "[study]\n" + "".join(f"{k} = {store.toml_value(v)}\n"
                                   for k, v in d.items())
 
 
@@ -440,59 +434,24 @@ def run_montecarlo(spec, out, *, workers: int = 2, progress: bool = True,
         or a study of other code or another spec; ``workers`` or ``max_chunks`` not a
         positive integer.
     """
-    import contextlib
-    import multiprocessing
-
-    from tqdm import tqdm
-
-    from flexexo.studies.sweep import (CHUNKS, RESULTS, STUDY, _chunk_name, _fingerprint,
-                                       _Folder, _open, _pandas, _parquet)
-
     text = None
     if not isinstance(spec, MonteCarloSpec):
         text = Path(spec).read_text(encoding="utf-8")
         spec = load_montecarlo_spec(spec)
-    for name, value in (("workers", workers), ("max_chunks", max_chunks)):
-        if value is None and name == "max_chunks":
-            continue
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"{name}: expected a positive integer, got {value!r}")
-    out = Path(out)
-    fingerprint = _fingerprint()
-    listed, study = _open(out, spec, fingerprint)
-    (out / CHUNKS).mkdir(parents=True, exist_ok=True)
-    folder = _Folder(out, listed)
-    spec_bytes = (text if text is not None else _render(spec)).encode("utf-8")
-    done = {c for c in range(spec.n_chunks)
-            if _chunk_name(c) in folder.listed and (out / _chunk_name(c)).is_file()}
-    if study is None or folder.listed.get("spec.toml") != hashlib.sha256(spec_bytes).hexdigest():
-        folder.commit({"spec.toml": spec_bytes, STUDY: _study_json(spec, fingerprint, len(done))})
-    todo = [c for c in range(spec.n_chunks) if c not in done][:max_chunks]
-    show = progress and sys.stderr is not None and sys.stderr.isatty()
-    local = workers > 1 and "fork" in multiprocessing.get_all_start_methods() and todo
     factors = spec.factors()
-    pd = _pandas()
-    with contextlib.ExitStack() as stack:
-        pool = (stack.enter_context(multiprocessing.get_context("fork").Pool(workers))
-                if local else None)
-        bar = stack.enter_context(tqdm(total=spec.size, disable=not show, desc=spec.name,
-                                       unit="plant", file=sys.stderr))
-        for c in todo:
-            start = c * spec.chunk_size
-            stop = min(spec.size, start + spec.chunk_size)
-            tasks = [(spec, i, factors[i]) for i in range(start, stop)]
-            rows = pool.map(_task, tasks, chunksize=1) if pool is not None else list(map(_task, tasks))
-            df = pd.DataFrame(rows)
-            for col in ("plant", "seeds"):
-                df[col] = df[col].astype(np.int64)
-            done.add(c)
-            folder.commit({_chunk_name(c): _parquet(df),
-                           STUDY: _study_json(spec, fingerprint, len(done))})
-            bar.update(len(rows))
-    if len(done) == spec.n_chunks and RESULTS not in folder.listed:
-        table = pd.concat([pd.read_parquet(out / _chunk_name(c), engine="pyarrow")
-                           for c in range(spec.n_chunks)], ignore_index=True)
-        folder.commit({RESULTS: _parquet(table)})
+
+    def chunk(start, stop, pool):
+        tasks = [(spec, i, factors[i]) for i in range(start, stop)]
+        df = store.pandas().DataFrame(pool.map(_task, tasks, chunksize=1) if pool is not None
+                                      else list(map(_task, tasks)))
+        for col in ("plant", "seeds"):
+            df[col] = df[col].astype(np.int64)
+        return df
+
+    store.run_chunks(spec, out, spec_text=text if text is not None else _render(spec),
+                     study=lambda fingerprint, done: _study_json(spec, fingerprint, done),
+                     chunk=chunk, unit="plant", workers=workers, progress=progress,
+                     max_chunks=max_chunks)
     return load_montecarlo(out, partial=True)
 
 
@@ -517,30 +476,6 @@ def load_montecarlo(out, partial: bool = False):
     ValueError
         If ``out`` holds no Monte Carlo study, or it is not complete and ``partial`` is false.
     """
-    from flexexo.studies.sweep import RESULTS, STUDY, _chunk_name, _pandas
-
-    pd = _pandas()
-    out = Path(out)
-    try:
-        study = json.loads((out / STUDY).read_text())
-    except (OSError, ValueError):
-        raise ValueError(f"out: expected a folder written by run_montecarlo, got {str(out)!r}, "
-                         f"which holds no readable {STUDY}") from None
-    if study.get("format") != FORMAT:
-        raise ValueError(f"out: expected a Monte Carlo study ({FORMAT}), got "
-                         f"{study.get('format')!r} in {str(out)!r}")
-    spec = montecarlo_spec_from_dict({"study": study["spec"]["study"]})
-    if (out / RESULTS).is_file() and study.get("complete"):
-        table = pd.read_parquet(out / RESULTS, engine="pyarrow")
-    elif partial:
-        chunks = [out / _chunk_name(c) for c in range(study["n_chunks"])
-                  if (out / _chunk_name(c)).is_file()]
-        table = (pd.concat([pd.read_parquet(p, engine="pyarrow") for p in chunks],
-                           ignore_index=True) if chunks else pd.DataFrame())
-    else:
-        raise ValueError(f"out: the study in {str(out)!r} is not complete "
-                         f"({study.get('chunks_done')} of {study.get('n_chunks')} chunks); "
-                         f"rerun run_montecarlo to finish it, or pass partial=True")
-    table.attrs["study"] = study
-    table.attrs["spec"] = spec
+    table = store.load_table(out, FORMAT, "a Monte Carlo study", "run_montecarlo", partial)
+    table.attrs["spec"] = montecarlo_spec_from_dict({"study": table.attrs["study"]["spec"]["study"]})
     return table

@@ -405,12 +405,12 @@ def run_tuning(spec, out, *, workers: int = 2, compile: bool = True) -> "Tuning"
 
 
 def _render(spec: TuningSpec) -> str:
-    from flexexo.studies.sweep import _toml_value
+    from flexexo.studies.store import toml_value
 
     d = spec.describe()
     lines = [f"# tuning {spec.name!r}, as flexexo.studies.tuning reads it", "[tuning]"]
-    lines += [f"{k} = {_toml_value(v)}" for k, v in d["tuning"].items() if v is not None]
-    lines += ["", "[cost]"] + [f"{k} = {_toml_value(v)}" for k, v in d["cost"].items()]
+    lines += [f"{k} = {toml_value(v)}" for k, v in d["tuning"].items() if v is not None]
+    lines += ["", "[cost]"] + [f"{k} = {toml_value(v)}" for k, v in d["cost"].items()]
     return "\n".join(lines) + "\n"
 
 
