@@ -83,10 +83,17 @@ def test_a_plant_with_every_factor_one_and_no_friction_judges_as_the_base():
 
 
 @pytest.mark.parametrize("name", mc.UNCERTAINTIES)
-def test_a_small_run_gives_the_committed_plants(name, tmp_path):
+def test_a_small_run_interrupted_and_resumed_gives_the_committed_plants(name, tmp_path):
     committed = mc.load_montecarlo(FOLDER / name)
-    small = mc.run_montecarlo(dataclasses.replace(_spec(name), plants=3, chunk_size=2),
-                              tmp_path / name, workers=1, progress=False)
+    spec = dataclasses.replace(_spec(name), plants=3, chunk_size=2)
+    part = mc.run_montecarlo(spec, tmp_path / name, workers=1, progress=False, max_chunks=1)
+    assert len(part) == 2 and not (tmp_path / name / "results.parquet").exists()
+    with pytest.raises(ValueError, match="not complete"):
+        mc.load_montecarlo(tmp_path / name)
+    first = (tmp_path / name / "chunks" / "chunk-00000.parquet").stat()
+    small = mc.run_montecarlo(spec, tmp_path / name, workers=1, progress=False)
+    again = (tmp_path / name / "chunks" / "chunk-00000.parquet").stat()
+    assert (again.st_ino, again.st_mtime_ns) == (first.st_ino, first.st_mtime_ns)  # not rerun
     assert len(small) == 3 and len(committed) == 1000
     want = committed.iloc[:3].reset_index(drop=True)
     for col in want.columns:
