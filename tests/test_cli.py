@@ -74,9 +74,9 @@ def test_simulate_writes_figure_and_data(tmp_path):
 # --------------------------------------------------------------------------- Table 2 and the factories
 
 def _parsed(*argv):
-    from flexexo import __main__ as cli
+    from flexexo import cli
 
-    return cli, cli._build_parser().parse_args(list(argv))
+    return cli, cli._parser._build_parser().parse_args(list(argv))
 
 
 def test_the_command_lines_controllers_are_table_2s_by_default():
@@ -87,13 +87,13 @@ def test_the_command_lines_controllers_are_table_2s_by_default():
     for command in ("simulate", "export-c"):
         for law in ("stsmc", "istsmc"):
             cli, args = _parsed(command, "--controller", law)
-            ctrl = cli._controller(args, p)
+            ctrl = cli._commands._controller(args, p)
             t2 = TABLE2[law]
             assert (ctrl.k1, ctrl.k2) == (t2["k1"], t2["k2"]), (command, law)
             assert ctrl.lam == t2.get("lam", -0.5) and ctrl.Ts == fx.paper.TABLE1["Ts"]
             np.testing.assert_array_equal(ctrl.c, surface_gains(DEFAULT_SURFACE_READING))
         cli, args = _parsed(command, "--controller", "pid")
-        pid = cli._controller(args, None)
+        pid = cli._commands._controller(args, None)
         # Table 2's PID gains read per degree (the CLI's default --pid-units): ×180/π per rad
         for name in ("kp", "ki", "kd"):
             np.testing.assert_allclose(getattr(pid, name), np.degrees(TABLE2["pid"][name]),
@@ -101,10 +101,10 @@ def test_the_command_lines_controllers_are_table_2s_by_default():
 
 
 def test_the_help_shows_table_2s_values():
-    from flexexo import __main__ as cli
+    from flexexo import cli
     from flexexo.paper import TABLE2
 
-    parser = cli._build_parser()
+    parser = cli._parser._build_parser()
     helps = {a.dest: a.help for sub in parser._subparsers._group_actions
              for sp in sub.choices.values() for a in sp._actions}
     assert f"default {TABLE2['istsmc']['k1']:g}, Table 2" in helps["k1"]
@@ -132,7 +132,7 @@ def test_the_paper_controllers_are_built_only_by_their_factories(monkeypatch):
     for law in ("pid", "stsmc", "istsmc"):
         gain = ("--k1", "41") if law != "pid" else ()
         cli, args = _parsed("export-c", "--controller", law, *gain)
-        ctrl = cli._controller(args, fx.Params.paper())
+        ctrl = cli._commands._controller(args, fx.Params.paper())
         if law != "pid":
             assert ctrl.k1 == 41.0
     assert calls == ["PID", "STSMC", "ISTSMC"]

@@ -14,7 +14,7 @@ import pytest
 
 import flexexo as fx
 
-cli = importlib.import_module("flexexo.__main__")
+cli = importlib.import_module("flexexo.cli")
 
 
 def _run(*args, cwd, **kwargs):

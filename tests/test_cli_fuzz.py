@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-cli = importlib.import_module("flexexo.__main__")
+cli = importlib.import_module("flexexo.cli")
 
 #: The documented exit statuses of ``simulate`` (``python -m flexexo --help``); 141 needs a
 #: closed stdout, which this test does not make.

@@ -22,7 +22,7 @@ from flexexo.reproduction import reproduce, scenarios
 from flexexo.reproduction.cases import FAULT_GAIN, FAULT_TIME, T_FAULT, run_case
 
 ROOT = Path(__file__).resolve().parent.parent
-cli = importlib.import_module("flexexo.__main__")
+cli = importlib.import_module("flexexo.cli")
 
 REPLAY_TOL = export.REPLAY_TOL
 CONTROLLERS = ("PID", "STSMC", "ISTSMC")

@@ -236,7 +236,7 @@ def test_simulate_and_export_check_a_controller_by_its_constructor(tmp_path, nam
 
 
 def test_export_c_at_minus_one_half_points_to_stsmc_like_simulate(tmp_path):
-    from flexexo.__main__ import main
+    from flexexo.cli import main
 
     code = main(["export-c", "--lam", "-0.5", "--out", str(tmp_path / "x")])
     assert code == 2 and not (tmp_path / "x").exists()

@@ -22,7 +22,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "flexexo"
 # (the command line sits above the face, whose names it uses)
 RANKS = {"_version": 0.0, "_validation": 0.1, "_compile": 0.2, "_manifest": 0.3, "model": 1,
          "paper": 2, "control": 3, "sim": 4, "analysis": 5, "export": 5, "reproduction": 6,
-         "studies": 6.5, "": 7, "__main__": 8}
+         "studies": 6.5, "": 7, "cli": 8, "__main__": 9}
 #: the largest module, in lines
 MAX_LINES = 700
 
@@ -136,6 +136,30 @@ def test_the_checks_find_a_cycle_and_imports_up_or_across():
                                "flexexo.analysis.e": ["flexexo.export.f"]}
     # the real graph is the one the package's files give: the face imports every layer
     assert {"flexexo.model", "flexexo.sim"} <= GRAPH["flexexo"]
+
+
+#: Layers inside ``studies``, lowest first: the study folder; sweeps; maps and tuning side by
+#: side (a map judges points, a tuning tunes gains: neither uses the other); Monte Carlo
+#: (plants judged as a map's points); a study file of any kind and the overview on top.
+STUDY_RANKS = {"store": 0, "sweep": 1, "maps": 2, "tuning": 2, "montecarlo": 3, "study": 4,
+               "overview": 4}
+
+
+def _study_part(name: str) -> str:
+    """``maps`` for ``flexexo.studies.maps.run``."""
+    return name.split(".")[2]
+
+
+def test_every_part_of_the_studies_has_a_rank():
+    assert {_study_part(n) for n in MODULES if n.startswith("flexexo.studies.")} == set(STUDY_RANKS)
+
+
+@pytest.mark.parametrize("name", sorted(n for n in MODULES if n.startswith("flexexo.studies.")))
+def test_the_studies_import_down_their_own_layers(name):
+    here = _study_part(name)
+    wrong = sorted(d for d in GRAPH[name] if d.startswith("flexexo.studies.")
+                   and _study_part(d) != here and STUDY_RANKS[_study_part(d)] >= STUDY_RANKS[here])
+    assert not wrong, f"{name} ({here}) imports from its own layer of the studies or above: {wrong}"
 
 
 @pytest.mark.parametrize("name", sorted(MODULES))

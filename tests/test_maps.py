@@ -18,15 +18,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexexo.__main__ import main
+from flexexo.cli import main
 from flexexo.reproduction.claims import CLAIMS
 from flexexo.reproduction.matrix import judge_all
 from flexexo.reproduction.plausibility import plausible
 from flexexo.reproduction.reproduce import run_scenario
 from flexexo.reproduction.scenarios import scenario
 from flexexo.studies import load_map, run_map, run_sweep, verdict_spec_from_dict
-from flexexo.studies.maps import MEASURE_COLUMNS, judge_point
-from flexexo.studies.map_report import load_maps
+from flexexo.studies.maps.run import MEASURE_COLUMNS, judge_point
+from flexexo.studies.maps.report import load_maps
 
 pd = pytest.importorskip("pandas")
 pytest.importorskip("pyarrow")
@@ -143,7 +143,7 @@ def test_the_sweep_command_runs_a_verdict_map(tmp_path, capsys):
                     '[[axis]]\nname = "Ts"\nvalues = [0.01]\n\n'
                     '[[axis]]\nname = "gravity_factor"\nvalues = [1.0]\n')
     assert main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--quiet"]) == 0
-    assert "1 of 1" in capsys.readouterr().out
+    assert "1 of 1 points in" in capsys.readouterr().out
     table = load_map(tmp_path / "out")
     assert table["C4-torque"].tolist() == [judge_point(scenario("designed").assumptions,
                                                        ["C4-torque"])["C4-torque"]]

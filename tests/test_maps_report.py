@@ -9,11 +9,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexexo.studies.map_plots import plot_map
-from flexexo.studies.map_report import (claim_regions, claims_markdown, example_points, headline,
+from flexexo.studies.maps.plots import plot_map
+from flexexo.studies.maps.report import (claim_regions, claims_markdown, example_points, headline,
                                         map_markdown, scorecard_points, uniform_claims,
                                         varying_claims)
-from flexexo.studies.mapspec import verdict_spec_from_dict
+from flexexo.studies.maps.spec import verdict_spec_from_dict
 
 pd = pytest.importorskip("pandas")
 

@@ -18,8 +18,8 @@ from flexexo.model.params import Params
 from flexexo.paper import surface_gains
 from flexexo.reproduction.scenarios import AS_DESIGNED, AS_PRINTED, SCENARIOS, scenario
 from flexexo.reproduction.assumptions import PLATFORM_FRICTION, Assumptions
-from flexexo.studies.mapspec import DEFAULT_CLAIMS, verdict_spec_from_dict
-from flexexo.studies.unknowns import UNKNOWNS, in_plane
+from flexexo.studies.maps.spec import DEFAULT_CLAIMS, verdict_spec_from_dict
+from flexexo.studies.maps.unknowns import UNKNOWNS, in_plane
 
 NEW_FIELDS = ("spring_rate", "gravity_factor", "surface_pole", "friction_factor")
 

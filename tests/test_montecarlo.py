@@ -8,8 +8,8 @@ import pytest
 
 from flexexo.reproduction.scenarios import AS_DESIGNED
 from flexexo.studies import montecarlo as mc
-from flexexo.studies import montecarlo_report as mr
-from flexexo.studies.maps import judge_point
+from flexexo.studies.montecarlo import report as mr
+from flexexo.studies.maps.run import judge_point
 from flexexo.studies.study import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -148,6 +148,7 @@ def test_the_sweep_command_runs_a_montecarlo_study(tmp_path):
                            str(tmp_path / "out"), "--workers", "1", "--quiet"],
                           capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert done.returncode == 0, done.stderr
+    assert "2 of 2 plants in" in done.stdout
     t = mc.load_montecarlo(tmp_path / "out")
     assert list(t["plant"]) == [0, 1] and t.attrs["study"]["format"] == mc.FORMAT
     np.testing.assert_array_equal(t[list(mc.DRAWN)].to_numpy(), _spec("tenth").factors(0, 2))

@@ -11,9 +11,9 @@ from flexexo.reproduction.claims import CLAIMS
 from flexexo.reproduction.matrix import Matrix
 from flexexo.reproduction.rules import VERDICT_LABELS, Verdict
 from flexexo.reproduction.scenarios import scenario
-from flexexo.studies.map_report import claim_reach
+from flexexo.studies.maps.report import claim_reach
 from flexexo.studies.overview import overview_markdown, with_tuned_column
-from flexexo.studies.tuning_verdicts import TunedColumn, tuned_scenario
+from flexexo.studies.tuning.verdicts import TunedColumn, tuned_scenario
 
 pytest.importorskip("pandas")
 

@@ -18,12 +18,13 @@ import pytest
 
 import flexexo as fx
 from flexexo import _manifest
-from flexexo.__main__ import main
+from flexexo.cli import main
 from flexexo.analysis import metrics
 from flexexo.control import ISTSMC, STSMC
 from flexexo.reproduction.scenarios import scenario, sine_reference, step_reference
 from flexexo.studies import load_spec, load_sweep, render_spec, run_sweep, spec_from_dict
-from flexexo.studies import store, sweep as sweep_module
+from flexexo.studies import store
+from flexexo.studies.sweep import run as sweep_module
 
 pd = pytest.importorskip("pandas")
 pytest.importorskip("pyarrow")

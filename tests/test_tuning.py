@@ -18,10 +18,10 @@ import pytest
 from flexexo.paper import surface_gains
 from flexexo.reproduction.scenarios import AS_DESIGNED, sine_reference
 from flexexo.sim.simulation import simulate
-from flexexo.studies.tuning import Evaluator, load_tuning, main, run_tuning, tune
-from flexexo.studies.tuning_space import (COST_CAP, LOST_BASE, LOST_SLOPE, SPACES, TORQUE_WEIGHT,
+from flexexo.studies.tuning.run import Evaluator, load_tuning, main, run_tuning, tune
+from flexexo.studies.tuning.space import (COST_CAP, LOST_BASE, LOST_SLOPE, SPACES, TORQUE_WEIGHT,
                                           run_cost, settings_of)
-from flexexo.studies.tuning_spec import load_tuning_spec, tuning_spec_from_dict
+from flexexo.studies.tuning.spec import load_tuning_spec, tuning_spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "tests" / "data" / "tuning_small_reference.json"

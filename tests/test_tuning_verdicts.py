@@ -1,4 +1,4 @@
-"""The claims judged with tuned gains (flexexo.studies.tuning_verdicts), and the chapter's tables."""
+"""The claims judged with tuned gains (flexexo.studies.tuning.verdicts), and the chapter's tables."""
 from __future__ import annotations
 
 import json
@@ -11,9 +11,9 @@ import pytest
 from flexexo.reproduction.claims import CLAIMS
 from flexexo.reproduction.scenarios import AS_DESIGNED, sine_reference
 from flexexo.sim.simulation import simulate
-from flexexo.studies.tuning import load_tuning
-from flexexo.studies.tuning_space import AT_BOUND
-from flexexo.studies.tuning_verdicts import (COMPARATIVE, costs_table, gains_table, history_figure,
+from flexexo.studies.tuning.run import load_tuning
+from flexexo.studies.tuning.space import AT_BOUND
+from flexexo.studies.tuning.verdicts import (COMPARATIVE, costs_table, gains_table, history_figure,
                                              judge_tuned, summary, verdict_table)
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -92,7 +92,7 @@ class Scenario:
     label : str
         Column heading.
     kind : {"rung", "reading", "sensitivity", "history", "tuned"}
-        ``"tuned"``: a rung with tuned gains, built by ``flexexo.studies.tuning_verdicts``,
+        ``"tuned"``: a rung with tuned gains, built by ``flexexo.studies.tuning.verdicts``,
         never one of :data:`SCENARIOS`.
     assumptions : Assumptions
     change : str

@@ -2,8 +2,8 @@
 
 The landing page and the scorecard show each claim three ways: its verdict on the ladder's
 base (the verdict matrix), where it holds over the plausible points of the verdict maps
-(:func:`flexexo.studies.map_report.claim_reach`), and its verdict with every controller tuned
-by the same procedure (:func:`flexexo.studies.tuning_verdicts.judge_tuned`), a column that,
+(:func:`flexexo.studies.maps.report.claim_reach`), and its verdict with every controller tuned
+by the same procedure (:func:`flexexo.studies.tuning.verdicts.judge_tuned`), a column that,
 like any, counts only if it passes the plausibility check.
 """
 from __future__ import annotations
@@ -22,7 +22,7 @@ def with_tuned_column(matrix: Matrix, tuned) -> Matrix:
     ----------
     matrix : Matrix
         The reproduction's verdict matrix.
-    tuned : flexexo.studies.tuning_verdicts.TunedColumn
+    tuned : flexexo.studies.tuning.verdicts.TunedColumn
         The claims judged with the tuned gains.
 
     Returns
@@ -71,8 +71,8 @@ def overview_markdown(matrix: Matrix, reach: dict, tuned, base: str = "designed"
     matrix : Matrix
         The reproduction's verdict matrix.
     reach : dict
-        ``{claim id: ClaimReach}`` (:func:`flexexo.studies.map_report.claim_reach`).
-    tuned : flexexo.studies.tuning_verdicts.TunedColumn
+        ``{claim id: ClaimReach}`` (:func:`flexexo.studies.maps.report.claim_reach`).
+    tuned : flexexo.studies.tuning.verdicts.TunedColumn
         The claims judged with the tuned gains.
     base : str
         The scenario key of the base rung.

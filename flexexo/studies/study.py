@@ -1,9 +1,9 @@
 """A study of any kind, from one TOML file: a sweep of runs, a verdict map or a Monte Carlo study.
 
 ``[study] kind`` tells them apart: ``"sweep"`` (the default) is a grid of runs with their
-metrics (:mod:`flexexo.studies.spec`, :mod:`flexexo.studies.sweep`); ``"verdicts"`` is a
+metrics (:mod:`flexexo.studies.sweep.spec`, :mod:`flexexo.studies.sweep`); ``"verdicts"`` is a
 grid of points of two unknowns with the claims judged at each
-(:mod:`flexexo.studies.mapspec`, :mod:`flexexo.studies.maps`). :func:`load_spec` and
+(:mod:`flexexo.studies.maps.spec`, :mod:`flexexo.studies.maps`). :func:`load_spec` and
 :func:`run_sweep` take either, so that ``python -m flexexo sweep SPEC --out DIR`` runs both;
 ``"montecarlo"`` is the claims judged on drawn plants (:mod:`flexexo.studies.montecarlo`).
 """
@@ -12,13 +12,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from flexexo.studies import maps, montecarlo, sweep
-from flexexo.studies.mapspec import KIND, VerdictMapSpec, verdict_spec_from_dict
-from flexexo.studies.spec import StudySpec, spec_from_dict
+from flexexo.studies.maps.spec import KIND, VerdictMapSpec, verdict_spec_from_dict
+from flexexo.studies.sweep.spec import StudySpec, spec_from_dict
 
-__all__ = ["load_spec", "run_sweep", "KINDS"]
+__all__ = ["load_spec", "run_sweep", "KINDS", "ROWS", "kind_of"]
 
 #: The kinds of study, by ``[study] kind``.
 KINDS = ("sweep", KIND, montecarlo.KIND)
+#: What one row of each kind's table is, in the plural: runs, grid points, drawn plants.
+ROWS = {"sweep": "runs", KIND: "points", montecarlo.KIND: "plants"}
 
 
 def _read(path) -> dict:
@@ -52,10 +54,10 @@ def load_spec(path):
     Returns
     -------
     StudySpec, VerdictMapSpec or MonteCarloSpec
-        :func:`flexexo.studies.spec.spec_from_dict`'s spec for a sweep (``[study] kind``
-        absent or ``"sweep"``), :func:`flexexo.studies.mapspec.verdict_spec_from_dict`'s
+        :func:`flexexo.studies.sweep.spec.spec_from_dict`'s spec for a sweep (``[study] kind``
+        absent or ``"sweep"``), :func:`flexexo.studies.maps.spec.verdict_spec_from_dict`'s
         for ``kind = "verdicts"``,
-        :func:`flexexo.studies.montecarlo.montecarlo_spec_from_dict`'s for
+        :func:`flexexo.studies.montecarlo.spec.montecarlo_spec_from_dict`'s for
         ``kind = "montecarlo"``.
 
     Raises
@@ -75,6 +77,31 @@ def load_spec(path):
     return spec_from_dict({**data, "study": study} if study is not None else data)
 
 
+def kind_of(spec) -> str:
+    """The kind of a spec read by :func:`load_spec`.
+
+    Parameters
+    ----------
+    spec : StudySpec, VerdictMapSpec or MonteCarloSpec
+
+    Returns
+    -------
+    str
+        A key of :data:`ROWS`.
+
+    Raises
+    ------
+    TypeError
+        If ``spec`` is none of them.
+    """
+    if isinstance(spec, (VerdictMapSpec, montecarlo.MonteCarloSpec)):
+        return spec.kind
+    if isinstance(spec, StudySpec):
+        return "sweep"
+    raise TypeError(f"spec: expected a StudySpec, VerdictMapSpec or MonteCarloSpec, got "
+                    f"{type(spec).__name__}")
+
+
 def run_sweep(spec, out, *, workers: int = 2, scheduler=None, progress: bool = True,
               max_chunks: int | None = None):
     """Run a study of either kind into ``out``, or finish the one there.
@@ -84,8 +111,8 @@ def run_sweep(spec, out, *, workers: int = 2, scheduler=None, progress: bool = T
     spec : StudySpec, VerdictMapSpec, MonteCarloSpec or path-like
         The study, or its TOML file (copied to ``out/spec.toml``).
     out : path-like
-        The output folder (see :func:`flexexo.studies.sweep.run_sweep` and
-        :func:`flexexo.studies.maps.run_map`).
+        The output folder (see :func:`flexexo.studies.sweep.run.run_sweep` and
+        :func:`flexexo.studies.maps.run.run_map`).
     workers : int
         Local worker processes, >= 1.
     scheduler : str or distributed.Client, optional
@@ -105,8 +132,8 @@ def run_sweep(spec, out, *, workers: int = 2, scheduler=None, progress: bool = T
     ValueError
         As the kind's function; for a verdict map also a ``scheduler``, which it cannot use.
     """
-    kind = spec.kind if isinstance(spec, (VerdictMapSpec, montecarlo.MonteCarloSpec)) else (
-        "sweep" if isinstance(spec, StudySpec) else _kind(_read(spec)))
+    kind = (kind_of(spec) if isinstance(spec, (StudySpec, VerdictMapSpec, montecarlo.MonteCarloSpec))
+            else _kind(_read(spec)))
     if kind in (KIND, montecarlo.KIND):
         if scheduler is not None:
             what = "a verdict map" if kind == KIND else "a Monte Carlo study"

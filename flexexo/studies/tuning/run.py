@@ -4,11 +4,11 @@ Table 2 gives each controller its own hand-picked gains, and on the reproduction
 rung its PID loses the arm. A comparison of the three laws means something only if each
 was tuned the same way. The procedure, stated before any result:
 
-* **the rung and the cases** (:mod:`~flexexo.studies.tuning_spec`): one deterministic rung
+* **the rung and the cases** (:mod:`~flexexo.studies.tuning.spec`): one deterministic rung
   of the ladder (by default its base, ``"designed"``) and the tuning cases (by default
   Case 4's sines); the cases the tuning does not see judge the result
-  (:mod:`flexexo.studies.tuning_verdicts`);
-* **the search spaces and the cost** (:mod:`~flexexo.studies.tuning_space`): every gain
+  (:mod:`flexexo.studies.tuning.verdicts`);
+* **the search spaces and the cost** (:mod:`~flexexo.studies.tuning.space`): every gain
   over a stated range around Table 2's, the surface's triple pole and ISTSMC's λ
   included; the mean tracking error plus a stated weight on the torque's variation, lost
   runs penalized above any finished run;
@@ -39,10 +39,10 @@ from flexexo._version import __version__
 from flexexo.reproduction.scenarios import scenario
 from flexexo.sim import engine, layouts
 from flexexo.sim.closed_loop import ClosedLoop, rest_state
-from flexexo.studies.grid import case_inputs
-from flexexo.studies.tuning_space import (AT_BOUND, COST_CAP, LOST_BASE, LOST_SLOPE, SPACES,
+from flexexo.studies.sweep.grid import case_inputs
+from flexexo.studies.tuning.space import (AT_BOUND, COST_CAP, LOST_BASE, LOST_SLOPE, SPACES,
                                           run_cost, settings_of)
-from flexexo.studies.tuning_spec import TuningSpec, load_tuning_spec, tuning_spec_from_dict
+from flexexo.studies.tuning.spec import TuningSpec, load_tuning_spec, tuning_spec_from_dict
 
 __all__ = ["Evaluator", "tune", "run_tuning", "Tuning", "load_tuning", "OPTIMIZER", "FORMAT",
            "WRITER", "main"]
@@ -90,7 +90,7 @@ class Evaluator:
     The loop of each case is built once around the rung's plant, sensor, friction, torque
     limit and the case's faults; a candidate is the same loop with the controller that the
     rung's :class:`~flexexo.reproduction.assumptions.Assumptions` build with its gains
-    (:func:`~flexexo.studies.tuning_space.settings_of`). Candidates run side by side on the batch engine's lanes, each
+    (:func:`~flexexo.studies.tuning.space.settings_of`). Candidates run side by side on the batch engine's lanes, each
     giving what :func:`~flexexo.sim.simulation.simulate` gives it alone, bit for bit.
 
     Parameters
@@ -189,7 +189,7 @@ class Evaluator:
         Returns
         -------
         numpy.ndarray, shape (len(controllers),)
-            The mean over the cases of :func:`~flexexo.studies.tuning_space.run_cost` if every case finished, else
+            The mean over the cases of :func:`~flexexo.studies.tuning.space.run_cost` if every case finished, else
             ``LOST_BASE + LOST_SLOPE·(1 − S)`` with ``S`` the mean part of the horizons
             survived.
         """
@@ -355,7 +355,7 @@ def run_tuning(spec, out, *, workers: int = 2, compile: bool = True) -> "Tuning"
     ------
     ValueError
         If ``workers`` is not a positive integer, ``out`` holds files this function did not
-        write, or as :func:`~flexexo.studies.tuning_spec.load_tuning_spec`.
+        write, or as :func:`~flexexo.studies.tuning.spec.load_tuning_spec`.
     """
     import multiprocessing
     import shutil

@@ -30,8 +30,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from flexexo.reproduction.scenarios import SCENARIOS, scenario
-from flexexo.studies.spec import CASES, CONTROLLERS, _count, _number, _string
-from flexexo.studies.tuning_space import TORQUE_WEIGHT, TUNING_CASES
+from flexexo.studies.sweep.spec import CASES, CONTROLLERS, _count, _number, _string
+from flexexo.studies.tuning.space import TORQUE_WEIGHT, TUNING_CASES
 
 __all__ = ["TuningSpec", "tuning_spec_from_dict", "load_tuning_spec"]
 
@@ -51,7 +51,7 @@ class TuningSpec:
     rung : str
         Key of a deterministic scenario (one seed).
     cases : tuple of str
-        The tuning cases, some of :data:`~flexexo.studies.tuning_space.TUNING_CASES`.
+        The tuning cases, some of :data:`~flexexo.studies.tuning.space.TUNING_CASES`.
     controllers : tuple of str
         Some of ``"pid"``, ``"stsmc"``, ``"istsmc"``.
     seeds : tuple of int

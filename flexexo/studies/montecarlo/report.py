@@ -35,7 +35,7 @@ Z95 = 1.959963984540054
 MONTECARLO_FOLDER = Path("book") / "data" / "montecarlo"
 #: The book's studies, in the order they are shown.
 STUDIES = ("realistic", "tenth")
-#: What :func:`~flexexo.studies.maps.judge_point` writes in ``fails`` when every run of
+#: What :func:`~flexexo.studies.maps.run.judge_point` writes in ``fails`` when every run of
 #: Cases 1–4 is lost.
 NO_RUN = "no run of Cases 1–4 finished"
 
@@ -81,13 +81,13 @@ def montecarlo_folder(start=None) -> Path:
     Parameters
     ----------
     start : path-like, optional
-        Where to look from (see :func:`flexexo.studies.map_report.maps_folder`).
+        Where to look from (see :func:`flexexo.studies.maps.report.maps_folder`).
 
     Returns
     -------
     pathlib.Path
     """
-    from flexexo.studies.map_report import MAPS_FOLDER, maps_folder
+    from flexexo.studies.maps.report import MAPS_FOLDER, maps_folder
 
     root = maps_folder(start)
     for _ in MAPS_FOLDER.parts:
@@ -107,9 +107,9 @@ def load_studies(folder=None) -> dict:
     -------
     dict
         ``{name: table}`` in :data:`STUDIES` order, each as
-        :func:`flexexo.studies.montecarlo.load_montecarlo` gives it.
+        :func:`flexexo.studies.montecarlo.run.load_montecarlo` gives it.
     """
-    from flexexo.studies.montecarlo import load_montecarlo
+    from flexexo.studies.montecarlo.run import load_montecarlo
 
     folder = montecarlo_folder() if folder is None else Path(folder)
     return {name: load_montecarlo(folder / name) for name in STUDIES}
@@ -491,7 +491,7 @@ def plot_factors(tables: dict, bins: int = 10):
     Returns
     -------
     matplotlib.figure.Figure
-        One panel per :data:`~flexexo.studies.montecarlo.DRAWN` factor, one curve per study
+        One panel per :data:`~flexexo.studies.montecarlo.spec.DRAWN` factor, one curve per study
         against the factor's relative position in its range (0 its low end, 1 its high
         end): the fraction of the bin's plants that keep a run, with the Wilson 95 %
         interval shaded. A factor that matters shows a slope; one that does not, a flat
@@ -499,7 +499,7 @@ def plot_factors(tables: dict, bins: int = 10):
     """
     import matplotlib.pyplot as plt
 
-    from flexexo.studies.montecarlo import DRAWN
+    from flexexo.studies.montecarlo.spec import DRAWN
 
     if isinstance(bins, bool) or not isinstance(bins, int) or bins < 1:
         raise ValueError(f"bins: expected an integer >= 1, got {bins!r}")

@@ -1,6 +1,6 @@
 """A verdict map as a small TOML file: the claims judged over a grid of two unknowns.
 
-The same kind of file as a sweep's (:mod:`flexexo.studies.spec`), run by the same command
+The same kind of file as a sweep's (:mod:`flexexo.studies.sweep.spec`), run by the same command
 (``python -m flexexo sweep SPEC --out DIR``), told apart by ``[study] kind = "verdicts"``.
 Where a sweep leaves one row of metrics per run, a verdict map leaves one row per grid point:
 every listed claim judged there by the scorecard's rules, and the point's plausibility
@@ -23,7 +23,7 @@ every listed claim judged there by the scorecard's rules, and the point's plausi
     rates = "backward difference"   # "exact" or a key of RATE_CANDIDATES
 
     [[axis]]                   # exactly two: x, then y
-    name = "spring_rate"       # a key of flexexo.studies.unknowns.UNKNOWNS
+    name = "spring_rate"       # a key of flexexo.studies.maps.unknowns.UNKNOWNS
     start = 2.0                # start, stop, num and spacing ("linear" or "log"), or values
     stop = 120.0
     num = 25
@@ -32,7 +32,7 @@ every listed claim judged there by the scorecard's rules, and the point's plausi
 
 The grid's points, in order: ``itertools.product(x values, y values)``, y varying fastest.
 Each point's assumptions are the base with the x value, then the y value, applied
-(:meth:`flexexo.studies.unknowns.Unknown.apply`); every value is applied once when the spec
+(:meth:`flexexo.studies.maps.unknowns.Unknown.apply`); every value is applied once when the spec
 is loaded, so that a bad one fails before any run.
 
 Examples
@@ -56,8 +56,8 @@ from flexexo.control.sensors import Sensor
 from flexexo.reproduction.claims import CLAIMS, claim
 from flexexo.reproduction.scenarios import LADDER, RATE_CANDIDATES, SCENARIOS, scenario
 from flexexo.reproduction.assumptions import JOINT_COUNTS, MOTOR_COUNTS, PLATFORM_FRICTION, Assumptions
-from flexexo.studies.spec import _count, _string, _values
-from flexexo.studies.unknowns import UNKNOWNS
+from flexexo.studies.sweep.spec import _count, _string, _values
+from flexexo.studies.maps.unknowns import UNKNOWNS
 
 __all__ = ["MapAxis", "VerdictMapSpec", "verdict_spec_from_dict", "KIND", "BASE_CHANGES",
            "DEFAULT_CLAIMS", "PLAUSIBILITY_CASES"]
@@ -87,7 +87,7 @@ class MapAxis:
     Attributes
     ----------
     name : str
-        A key of :data:`flexexo.studies.unknowns.UNKNOWNS`: the results' column.
+        A key of :data:`flexexo.studies.maps.unknowns.UNKNOWNS`: the results' column.
     values : tuple of float
         In the unknown's unit, in order.
     why : str
@@ -100,7 +100,7 @@ class MapAxis:
 
     @property
     def unknown(self):
-        """The :class:`~flexexo.studies.unknowns.Unknown` this axis steps."""
+        """The :class:`~flexexo.studies.maps.unknowns.Unknown` this axis steps."""
         return UNKNOWNS[self.name]
 
 

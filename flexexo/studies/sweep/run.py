@@ -1,9 +1,9 @@
 """Run a study in chunks on the batch engine, resumably, into a folder of Parquet files.
 
-:func:`run_sweep` splits a study's grid (:mod:`flexexo.studies.spec`) into chunks of
+:func:`run_sweep` splits a study's grid (:mod:`flexexo.studies.sweep.spec`) into chunks of
 ``chunk_size`` consecutive rows. Each chunk's runs go to
 :func:`flexexo.sim.batch.simulate_batch` (the rows that differ only in their plant together,
-see :mod:`flexexo.studies.grid`), on local worker processes or a Dask cluster, with a
+see :mod:`flexexo.studies.sweep.grid`), on local worker processes or a Dask cluster, with a
 ``summary`` so that no trajectory leaves its worker, and the chunk's rows are written as one
 Parquet file. A rerun into the same folder skips the chunks already written, and a rerun
 after an interruption gives exactly the table an uninterrupted run gives.
@@ -27,8 +27,8 @@ from pathlib import Path
 
 from flexexo.sim.batch import SCHEDULER_TIMEOUT, simulate_batch
 from flexexo.studies import store
-from flexexo.studies.grid import COLUMN_UNITS, Plan, metric_columns
-from flexexo.studies.spec import StudySpec, load_spec
+from flexexo.studies.sweep.grid import COLUMN_UNITS, Plan, metric_columns
+from flexexo.studies.sweep.spec import StudySpec, load_spec
 
 __all__ = ["run_sweep", "load_sweep", "render_spec", "FORMAT"]
 
@@ -37,7 +37,7 @@ FORMAT = "flexexo.sweep/1"
 
 
 def render_spec(spec: StudySpec) -> str:
-    """A TOML file that :func:`~flexexo.studies.spec.load_spec` reads back as ``spec``.
+    """A TOML file that :func:`~flexexo.studies.sweep.spec.load_spec` reads back as ``spec``.
 
     Parameters
     ----------
@@ -51,7 +51,7 @@ def render_spec(spec: StudySpec) -> str:
 
     Examples
     --------
-    >>> from flexexo.studies.spec import spec_from_dict
+    >>> from flexexo.studies.sweep.spec import spec_from_dict
     >>> print(render_spec(spec_from_dict({"study": {"name": "x", "T": 1}})).splitlines()[3])
     rung = "designed"
     """
@@ -165,7 +165,7 @@ def run_sweep(spec, out, *, workers: int = 2, scheduler=None, progress: bool = T
     Parameters
     ----------
     spec : StudySpec or path-like
-        The study, or its TOML file (read by :func:`~flexexo.studies.spec.load_spec`, and
+        The study, or its TOML file (read by :func:`~flexexo.studies.sweep.spec.load_spec`, and
         copied to ``out/spec.toml``).
     out : path-like
         The output folder: new, empty, or written by an earlier ``run_sweep`` of the same
@@ -192,7 +192,7 @@ def run_sweep(spec, out, *, workers: int = 2, scheduler=None, progress: bool = T
         Naming the argument: ``out`` a file, a folder holding files the sweep did not write
         or changed since, or a study of other code or another spec (what changed is
         named); ``workers`` or ``max_chunks`` not a positive integer; a ``scheduler`` that
-        cannot be reached. As :func:`~flexexo.studies.spec.load_spec` for a bad spec file.
+        cannot be reached. As :func:`~flexexo.studies.sweep.spec.load_spec` for a bad spec file.
     OSError
         If the spec cannot be read or ``out`` cannot be written.
     """
@@ -246,7 +246,7 @@ def load_sweep(out, partial: bool = False):
 
 
 def _spec_of(study: dict) -> StudySpec:
-    from flexexo.studies.spec import spec_from_dict
+    from flexexo.studies.sweep.spec import spec_from_dict
 
     d = study["spec"]
     return spec_from_dict({"study": d["study"], "axis": d["axis"], "metrics": d["metrics"]})

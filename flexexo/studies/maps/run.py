@@ -1,7 +1,7 @@
 """Verdict maps: where each claim holds, over a grid of two of the platform's unknowns.
 
-A verdict map (:mod:`flexexo.studies.mapspec`) judges the paper's claims at every point of
-a grid of two unknowns (:mod:`flexexo.studies.unknowns`) around one scenario. At a point,
+A verdict map (:mod:`flexexo.studies.maps.spec`) judges the paper's claims at every point of
+a grid of two unknowns (:mod:`flexexo.studies.maps.unknowns`) around one scenario. At a point,
 :func:`judge_point` runs the cases as the reproduction runs them
 (:func:`flexexo.reproduction.cases.run_case`, reduced by
 :func:`~flexexo.reproduction.cases.case_numbers` and read back through the form
@@ -36,7 +36,7 @@ from flexexo.reproduction.cases import case_numbers, run_case, run_record
 from flexexo.reproduction.claims import claim, judge
 from flexexo.reproduction.numbers import CASE_NUMBERS, Plausibility, SeedNumbers
 from flexexo.reproduction.plausibility import PLAUSIBILITY_CRITERIA, plausibility, plausible
-from flexexo.studies.mapspec import VerdictMapSpec, verdict_spec_from_dict
+from flexexo.studies.maps.spec import VerdictMapSpec, verdict_spec_from_dict
 from flexexo.studies import store
 
 __all__ = ["judge_point", "run_map", "load_map", "load_verdict_spec", "render_verdict_spec",
@@ -135,7 +135,7 @@ def load_verdict_spec(path) -> VerdictMapSpec:
     Parameters
     ----------
     path : path-like
-        The spec file (UTF-8 TOML), as :mod:`flexexo.studies.mapspec` describes.
+        The spec file (UTF-8 TOML), as :mod:`flexexo.studies.maps.spec` describes.
 
     Returns
     -------
@@ -145,7 +145,7 @@ def load_verdict_spec(path) -> VerdictMapSpec:
     ------
     ValueError
         If the file is not valid TOML, or as
-        :func:`~flexexo.studies.mapspec.verdict_spec_from_dict`.
+        :func:`~flexexo.studies.maps.spec.verdict_spec_from_dict`.
     """
     import tomllib
 
@@ -246,7 +246,7 @@ def load_map(out, partial: bool = False):
     -------
     pandas.DataFrame
         ``results.parquet`` (or the chunks so far); ``attrs["study"]`` holds ``study.json``
-        and ``attrs["spec"]`` the :class:`~flexexo.studies.mapspec.VerdictMapSpec`.
+        and ``attrs["spec"]`` the :class:`~flexexo.studies.maps.spec.VerdictMapSpec`.
 
     Raises
     ------

@@ -1,6 +1,6 @@
 """From a study's rows to closed-loop runs: each row's plant, controller and settings.
 
-A row of :meth:`flexexo.studies.spec.StudySpec.rows` becomes the arguments of one
+A row of :meth:`flexexo.studies.sweep.spec.StudySpec.rows` becomes the arguments of one
 :func:`flexexo.sim.simulation.simulate` call (:meth:`Plan.run`), and rows that differ only
 in their plant share everything else, so that they go to
 :func:`flexexo.sim.batch.simulate_batch` together (:meth:`Plan.group_key`). Each run's row of
@@ -32,7 +32,7 @@ from flexexo.sim.disturbances import ActuatorFault, Friction
 from flexexo.sim.closed_loop import rest_state
 from flexexo.reproduction.cases import FAULT_GAIN, FAULT_TIME
 from flexexo.reproduction.scenarios import scenario, sine_reference, step_reference
-from flexexo.studies.spec import StudySpec, _controllers
+from flexexo.studies.sweep.spec import StudySpec, _controllers
 
 __all__ = ["Plan", "Summary", "case_inputs", "metric_columns", "COLUMN_UNITS"]
 
@@ -50,7 +50,7 @@ def metric_columns(store) -> tuple:
     Parameters
     ----------
     store : sequence of str
-        Some of :data:`flexexo.studies.spec.METRICS`.
+        Some of :data:`flexexo.studies.sweep.spec.METRICS`.
 
     Returns
     -------
@@ -94,7 +94,7 @@ class Summary:
         of it, and a metric without enough samples there (two for the chattering index,
         one otherwise) is NaN.
     store : tuple of str
-        Some of :data:`flexexo.studies.spec.METRICS`.
+        Some of :data:`flexexo.studies.sweep.spec.METRICS`.
     """
 
     def __init__(self, T: float, t0: float, t1: float, store: tuple):
@@ -187,7 +187,7 @@ class Plan:
         Parameters
         ----------
         row : (str, tuple, int)
-            ``(controller, values, seed)`` from :meth:`flexexo.studies.spec.StudySpec.rows`.
+            ``(controller, values, seed)`` from :meth:`flexexo.studies.sweep.spec.StudySpec.rows`.
 
         Returns
         -------

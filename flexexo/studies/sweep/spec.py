@@ -6,7 +6,7 @@ horizon and, for Case 2, its fault), the controllers to compare, and axes: setti
 plant, the controllers' model, the controllers, the sensor or the friction, each stepped
 over a list of values. The grid is the Cartesian product of the controllers, the axes'
 values and the seeds. :func:`load_spec` reads and checks such a file;
-:func:`flexexo.studies.sweep.run_sweep` runs it.
+:func:`flexexo.studies.sweep.run.run_sweep` runs it.
 
 **The format.**
 

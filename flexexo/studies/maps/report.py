@@ -1,6 +1,6 @@
 """What the verdict maps say, in words computed from their results.
 
-:func:`claim_regions` reduces one map's table (:func:`flexexo.studies.maps.load_map`) to one
+:func:`claim_regions` reduces one map's table (:func:`flexexo.studies.maps.run.load_map`) to one
 :class:`ClaimRegion` per claim: on how much of the map's plausible region the claim holds
 (is reproduced), where, and which of the map's two unknowns move its verdict.
 :func:`map_markdown` says it for one map, :func:`claims_markdown` for every claim across
@@ -24,7 +24,7 @@ __all__ = ["ClaimRegion", "claim_regions", "region_sentence", "map_markdown", "c
            "EXTENTS"]
 
 #: Where the book's verdict maps are kept, relative to the repository: ``<name>.toml`` and
-#: beside it the folder ``<name>/`` that :func:`flexexo.studies.maps.run_map` wrote.
+#: beside it the folder ``<name>/`` that :func:`flexexo.studies.maps.run.run_map` wrote.
 MAPS_FOLDER = Path("book") / "data" / "maps"
 #: How much of the plausible region a claim holds on.
 EXTENTS = ("whole", "part", "nowhere", "no plausible point")
@@ -77,7 +77,7 @@ def varying_claims(table) -> list:
     Parameters
     ----------
     table : pandas.DataFrame
-        A map (:func:`flexexo.studies.maps.load_map`).
+        A map (:func:`flexexo.studies.maps.run.load_map`).
 
     Returns
     -------
@@ -92,7 +92,7 @@ def uniform_claims(table) -> dict:
     Parameters
     ----------
     table : pandas.DataFrame
-        A map (:func:`flexexo.studies.maps.load_map`).
+        A map (:func:`flexexo.studies.maps.run.load_map`).
 
     Returns
     -------
@@ -114,7 +114,7 @@ def claim_regions(table) -> list:
     Parameters
     ----------
     table : pandas.DataFrame
-        A complete map, as :func:`flexexo.studies.maps.load_map` gives it.
+        A complete map, as :func:`flexexo.studies.maps.run.load_map` gives it.
 
     Returns
     -------
@@ -196,7 +196,7 @@ def map_markdown(table) -> str:
     Parameters
     ----------
     table : pandas.DataFrame
-        A complete map (:func:`flexexo.studies.maps.load_map`).
+        A complete map (:func:`flexexo.studies.maps.run.load_map`).
 
     Returns
     -------
@@ -233,7 +233,7 @@ def maps_folder(start=None) -> Path:
     for folder in (here, *here.parents):
         if (folder / "_toc.yml").is_file():
             return folder / MAPS_FOLDER
-    return Path(__file__).resolve().parents[2] / MAPS_FOLDER
+    return Path(__file__).resolve().parents[3] / MAPS_FOLDER
 
 
 def scorecard_points(spec) -> list:
@@ -249,10 +249,10 @@ def scorecard_points(spec) -> list:
         ``(scenario key, label, x, y)`` for each scenario of
         :data:`flexexo.reproduction.scenarios.SCENARIOS` whose assumptions equal the map's
         base once the map's two unknowns are set back
-        (:func:`flexexo.studies.unknowns.in_plane`), within the map's ranges.
+        (:func:`flexexo.studies.maps.unknowns.in_plane`), within the map's ranges.
     """
     from flexexo.reproduction.scenarios import SCENARIOS
-    from flexexo.studies.unknowns import in_plane
+    from flexexo.studies.maps.unknowns import in_plane
 
     base, (ax, ay) = spec.base(), spec.axes
     out = []
@@ -350,10 +350,10 @@ def load_maps(folder=None) -> dict:
     Returns
     -------
     dict
-        ``{name: table}`` (:func:`flexexo.studies.maps.load_map`), in file-name order;
+        ``{name: table}`` (:func:`flexexo.studies.maps.run.load_map`), in file-name order;
         a map not yet complete is left out.
     """
-    from flexexo.studies.maps import load_map
+    from flexexo.studies.maps.run import load_map
 
     folder = Path(folder) if folder is not None else maps_folder()
     out = {}

@@ -8,7 +8,7 @@ path of the verdict matrix (:func:`flexexo.reproduction.reproduce.run_scenario`,
 :func:`flexexo.reproduction.claims.judge`): nothing is re-implemented. The result is one
 column, labelled "tuned", that the scorecard can show beside Table 2's.
 
-The rest of the module lays out a :class:`~flexexo.studies.tuning.Tuning` for its chapter:
+The rest of the module lays out a :class:`~flexexo.studies.tuning.run.Tuning` for its chapter:
 the costs and gains as tables (:func:`costs_table`, :func:`gains_table`), the cost
 histories (:func:`history_figure`), the claims side by side (:func:`verdict_table`) and a
 summary written from the numbers (:func:`summary`).
@@ -24,7 +24,7 @@ from flexexo.reproduction.rules import VERDICT_LABELS
 from flexexo.reproduction.plausibility import SPEED_LIMIT
 from flexexo.reproduction.scenarios import Scenario, scenario
 from flexexo.reproduction.assumptions import TORQUE_LIMIT
-from flexexo.studies.tuning_space import AT_BOUND, SPACES
+from flexexo.studies.tuning.space import AT_BOUND, SPACES
 
 __all__ = ["COMPARATIVE", "TUNED_KEY", "TunedColumn", "tuned_scenario", "judge_tuned",
            "spaces_table", "costs_table", "gains_table", "verdict_table", "history_figure",
@@ -71,7 +71,7 @@ def tuned_scenario(gains: tuple, rung: str = "designed") -> Scenario:
     ----------
     gains : tuple of (controller, setting, value)
         As ``Assumptions.gains`` (:mod:`flexexo.reproduction.scenarios`) takes them
-        (:meth:`flexexo.studies.tuning.Tuning.gains`).
+        (:meth:`flexexo.studies.tuning.run.Tuning.gains`).
     rung : str
         Key of the scenario the gains were tuned on.
 
@@ -208,7 +208,7 @@ def gains_table(tuning):
     """
     import pandas as pd
 
-    from flexexo.studies.tuning_space import Gain
+    from flexexo.studies.tuning.space import Gain
 
     rec = tuning.record
     rows = []
@@ -274,7 +274,7 @@ def history_figure(tuning):
     """
     import matplotlib.pyplot as plt
 
-    from flexexo.studies.tuning_space import COST_CAP
+    from flexexo.studies.tuning.space import COST_CAP
 
     rec, h = tuning.record, tuning.history
     names = rec["spec"]["tuning"]["controllers"]

@@ -1,12 +1,12 @@
 """The verdict maps drawn: one panel per claim, in the book's verdict colours.
 
-:func:`plot_map` draws a map's table (:func:`flexexo.studies.maps.load_map`): each claim's
+:func:`plot_map` draws a map's table (:func:`flexexo.studies.maps.run.load_map`): each claim's
 verdict at every grid point (the colours of the book's verdict matrix,
 :data:`flexexo.reproduction.tables.COLOURS`), the implausible region hatched and bounded by
 each plausibility criterion that fails (:data:`flexexo.reproduction.plausibility.PLAUSIBILITY_CRITERIA`),
-the paper's stated conditions as lines (``paper`` of :class:`flexexo.studies.unknowns.Unknown`) and
+the paper's stated conditions as lines (``paper`` of :class:`flexexo.studies.maps.unknowns.Unknown`) and
 the scorecard's columns that lie in the map's plane as numbered markers
-(:func:`flexexo.studies.map_report.scorecard_points`). :func:`plot_points` draws the runs behind a few points, to
+(:func:`flexexo.studies.maps.report.scorecard_points`). :func:`plot_points` draws the runs behind a few points, to
 check that a point's verdict says what its runs show.
 """
 from __future__ import annotations
@@ -19,7 +19,7 @@ from flexexo.reproduction.claims import claim
 from flexexo.reproduction.plausibility import PLAUSIBILITY_CRITERIA
 from flexexo.reproduction.rules import VERDICT_LABELS, VERDICTS
 from flexexo.reproduction.tables import COLOURS
-from flexexo.studies.map_report import scorecard_points, varying_claims
+from flexexo.studies.maps.report import scorecard_points, varying_claims
 
 __all__ = ["plot_map", "plot_points", "CRITERION_STYLES"]
 
@@ -69,10 +69,10 @@ def plot_map(table, claims=None, ncols: int = 3, panel: float = 2.9):
     Parameters
     ----------
     table : pandas.DataFrame
-        A complete map (:func:`flexexo.studies.maps.load_map`).
+        A complete map (:func:`flexexo.studies.maps.run.load_map`).
     claims : sequence of str, optional
         The claims to draw, in order; by default those whose verdict is not the same at
-        every point (:func:`flexexo.studies.map_report.varying_claims`).
+        every point (:func:`flexexo.studies.maps.report.varying_claims`).
     ncols : int
         Panels per row.
     panel : float
