@@ -7,6 +7,10 @@
   again, which must give the committed verdicts exactly and the committed numbers within
   :data:`REL_TOL`, so that a change of the code that moves a map fails here until the maps
   are regenerated (``python -m flexexo sweep book/data/maps/NAME.toml --out DIR``).
+* The probed points cover every verdict of every claim, measured or not, and every
+  plausibility outcome a map holds; the case protocol the committed studies were made under
+  is recorded (``tests/data/study_protocol.json``), since a change of it may move no probed
+  number.
 * A tiny map interrupted and resumed gives the uninterrupted table; the command line runs
   a verdict map with the sweep's command.
 """
@@ -81,9 +85,22 @@ def test_every_book_map_is_committed_complete():
                         "friction_factor", "mass_error", "Ts"}
 
 
+def _features(table, k: int) -> set:
+    """What point ``k`` of a map shows: its plausibility and what fails, and per claim its
+    verdict and whether it has a measured value."""
+    r = table.iloc[k]
+    out = {("plausible", bool(r["plausible"])), ("fails", r["fails"])}
+    for cid in table.attrs["spec"].claims:
+        out |= {(cid, r[cid]), (f"{cid}:measured", bool(np.isfinite(r[f"{cid}:value"])))}
+    return out
+
+
 def _probes(table) -> list:
-    """A few points of a committed map: the plausible point where most claims hold, the one
-    where fewest do, and the first implausible point."""
+    """Points of a committed map that between them show every verdict of every claim, every
+    claim measured and not, and every plausibility outcome the map holds (a greedy cover);
+    with the plausible point where most claims hold, the one where fewest do, and the first
+    implausible point. Three fixed points alone missed a change of Case 2's horizon, whose
+    effect shows only where a Case 2 run is lost late."""
     spec = table.attrs["spec"]
     held = (table[list(spec.claims)] == "reproduced").sum(axis=1)
     ok = table["plausible"].to_numpy(bool)
@@ -92,6 +109,12 @@ def _probes(table) -> list:
         picks += [int(held[ok].idxmax()), int(held[ok].idxmin())]
     if (~ok).any():
         picks.append(int(np.flatnonzero(~ok)[0]))
+    features = [_features(table, k) for k in range(len(table))]
+    left = set().union(*features) - set().union(*(features[k] for k in picks))
+    while left:
+        k = max(range(len(features)), key=lambda i: (len(features[i] & left), -i))
+        picks.append(k)
+        left -= features[k]
     return sorted(set(picks))
 
 
@@ -168,3 +191,25 @@ def test_a_sweep_may_say_its_kind(tmp_path):
     b = run_sweep(kinded, tmp_path / "b", progress=False)
     pd.testing.assert_frame_equal(a, b)
     assert len(a) == 1 and a["status"].tolist() == ["ok"]
+
+
+def test_the_committed_studies_were_made_under_this_protocol():
+    """The horizons, the fault, the windows and the loss criterion the committed studies
+    (maps, Monte Carlo, tuning) were computed under. A change moves them, though at the
+    probed points it may show nowhere (a shorter Case 2 changes nothing where every run is
+    lost at the fault), so it is checked here as well."""
+    import json
+
+    from flexexo.reproduction.cases import protocol
+
+    recorded = json.loads((ROOT / "tests" / "data" / "study_protocol.json").read_text())
+    changed = {k: (v, protocol().get(k)) for k, v in recorded["protocol"].items()
+               if protocol().get(k) != v}
+    changed.update({k: (None, v) for k, v in protocol().items() if k not in recorded["protocol"]})
+    assert not changed, (
+        f"the case protocol changed ({changed}): regenerate the studies of "
+        f"{', '.join(recorded['studies'])} (python -m flexexo sweep book/data/maps/NAME.toml "
+        f"--out DIR for each map, about 7 min for all six on 2 cores; the Monte Carlo specs "
+        f"likewise, about 8 min; python -m flexexo.studies.tuning book/data/tuning/spec.toml "
+        f"--out DIR, about 2 min), copy their files into book/data, then record the new "
+        f"protocol in tests/data/study_protocol.json")

@@ -29,7 +29,7 @@ __all__ = ["CASES", "T_STEP", "T_FAULT", "T_SINE", "FAULT_TIME", "FAULT_GAIN", "
            "TS_SWEEP", "STEADY", "RMSE_WINDOW", "SAMPLING_FROM", "CASE3_WINDOW", "REVERSAL_FROM",
            "PEAK_BAND", "REVERSAL_WINDOW", "FLAT_TOP_BAND", "FLAT_TOP_WINDOW", "TRACKS_FRACTION", "run_case", "run_record",
            "case_numbers", "peak_near_reversal", "fault_perturbation", "MODEL_ERRORS",
-           "cancellation_residuals"]
+           "cancellation_residuals", "protocol"]
 
 #: Case 1 horizon [s].
 T_STEP = 5.0
@@ -75,6 +75,45 @@ TRACKS_FRACTION = 0.1
 
 #: The cases run for every scenario and seed.
 CASES = ("case1", "case2", "case3", "case4", "sampling")
+
+
+def protocol() -> dict:
+    """How every case is run and reduced, as plain data: what a saved study depends on
+    besides the scenario's assumptions and the claims' rules.
+
+    A study committed with the book (the verdict maps, the Monte Carlo plants, the tuning)
+    was computed under one protocol; a change of a horizon, the fault, a window or the loss
+    criterion moves its results, although at some points it leaves the numbers alone (a
+    shorter Case 2 changes nothing where every run is lost at the fault). The test suite
+    compares this with the protocol the committed studies were made under.
+
+    Returns
+    -------
+    dict
+        The module's constants by name (the cases, the horizons [s], the fault's time [s]
+        and gain, Case 3's λ, the sampling sweep's sample times [s], the windows [s] and
+        bands; tuples as lists), ``sines``: Case 4's ``[amplitude [rad], ω [rad/s]]`` per
+        joint, and ``loss``: the loss criterion's fields.
+
+    Examples
+    --------
+    >>> protocol()["T_FAULT"], protocol()["FAULT_TIME"]
+    (12.0, 5.9)
+    """
+    import dataclasses
+
+    def plain(v):
+        return [plain(x) for x in v] if isinstance(v, (tuple, list)) else v
+
+    names = ("CASES", "T_STEP", "T_FAULT", "T_SINE", "FAULT_TIME", "FAULT_GAIN", "CASE3_LAMBDAS",
+             "TS_SWEEP", "STEADY", "RMSE_WINDOW", "SAMPLING_FROM", "CASE3_WINDOW",
+             "REVERSAL_FROM", "PEAK_BAND", "REVERSAL_WINDOW", "FLAT_TOP_BAND",
+             "FLAT_TOP_WINDOW", "TRACKS_FRACTION")
+    out = {n: plain(globals()[n]) for n in names}
+    sines = sine_reference()
+    out["sines"] = [[s.amplitude, s.omega] for s in (sines.joint1, sines.joint2)]
+    out["loss"] = dataclasses.asdict(DEFAULT_LOSS)
+    return out
 
 
 def _sim(a: Assumptions, ctrl, ref, T, seed, **kw):
