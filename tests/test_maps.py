@@ -118,23 +118,57 @@ def _probes(table) -> list:
     return sorted(set(picks))
 
 
+#: Seconds each map took to regenerate on the 2-core machine the book is built on, lightly
+#: loaded (the last regeneration): what a failure below says a fix costs.
+REGENERATION_S = {"encoders-Ts": 34, "friction-mass": 79, "gravity-mass": 30, "pole-Ts": 34,
+                  "pole-mass": 32, "spring-gravity": 193}
+
+
+def regeneration(name: str) -> str:
+    """How to regenerate the committed map ``name``, and what it costs."""
+    return (f"the code moved the committed map {name!r}: regenerate it with `python -m "
+            f"flexexo sweep book/data/maps/{name}.toml --out DIR` (about "
+            f"{REGENERATION_S[name]} s on 2 cores), copy DIR's results.parquet, study.json and "
+            f"manifest.json into book/data/maps/{name}/, and look at the maps chapter")
+
+
+def _close(a, b) -> bool:
+    return (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, rel=REL_TOL)
+
+
 @pytest.mark.parametrize("name", BOOK_MAPS)
 def test_the_committed_map_is_what_the_code_gives(name):
     table = load_map(MAPS / name)
     spec = table.attrs["spec"]
+    moved = []
     for k in _probes(table):
         committed = table.iloc[k]
         x, y = committed[spec.axes[0].name], committed[spec.axes[1].name]
         row = judge_point(spec.point(x, y), spec.claims, spec.cases)
-        where = f"{name} point {k} ({spec.axes[0].name} = {x:g}, {spec.axes[1].name} = {y:g})"
-        assert row["plausible"] == committed["plausible"] and row["fails"] == committed["fails"], where
+        where = f"point {k} ({spec.axes[0].name} = {x:g}, {spec.axes[1].name} = {y:g})"
+        for col in ("plausible", "fails"):
+            if row[col] != committed[col]:
+                moved.append(f"{where} {col}: {committed[col]!r} -> {row[col]!r}")
         for col in MEASURE_COLUMNS:
-            assert row[col] == pytest.approx(committed[col], rel=REL_TOL, nan_ok=True), (where, col)
+            if not _close(row[col], committed[col]):
+                moved.append(f"{where} {col}: {committed[col]!r} -> {row[col]!r}")
         for cid in spec.claims:
-            assert row[cid] == committed[cid], (where, cid, row[f"{cid}:reason"])
+            if row[cid] != committed[cid]:
+                moved.append(f"{where} {cid}: {committed[cid]!r} -> {row[cid]!r} "
+                             f"({row[f'{cid}:reason']})")
             for field in ("value", "low", "high"):
-                assert row[f"{cid}:{field}"] == pytest.approx(committed[f"{cid}:{field}"],
-                                                              rel=REL_TOL, nan_ok=True), (where, cid)
+                col = f"{cid}:{field}"
+                if not _close(row[col], committed[col]):
+                    moved.append(f"{where} {col}: {committed[col]!r} -> {row[col]!r}")
+    assert not moved, regeneration(name) + ". What moved: " + "; ".join(moved[:8]) + (
+        f" and {len(moved) - 8} more" if len(moved) > 8 else "")
+
+
+def test_a_moved_map_names_the_command_that_regenerates_it():
+    assert set(REGENERATION_S) == set(BOOK_MAPS)
+    text = regeneration("pole-Ts")
+    assert "python -m flexexo sweep book/data/maps/pole-Ts.toml --out DIR" in text
+    assert "about 34 s" in text
 
 
 def _tiny(**study):

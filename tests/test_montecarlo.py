@@ -14,6 +14,9 @@ from flexexo.studies.study import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 FOLDER = ROOT / "book" / "data" / "montecarlo"
+#: Seconds each committed study took to run on the 2-core machine (1 000 plants each, the
+#: last run): what a failure says a regeneration costs.
+REGENERATION_S = {"realistic": 185, "tenth": 297}
 
 
 def _spec(name="realistic", plants=1000):
@@ -96,12 +99,18 @@ def test_a_small_run_interrupted_and_resumed_gives_the_committed_plants(name, tm
     assert (again.st_ino, again.st_mtime_ns) == (first.st_ino, first.st_mtime_ns)  # not rerun
     assert len(small) == 3 and len(committed) == 1000
     want = committed.iloc[:3].reset_index(drop=True)
+    moved = []
     for col in want.columns:
         a, b = small[col].to_numpy(), want[col].to_numpy()
-        if a.dtype.kind == "f":
-            np.testing.assert_allclose(a, b, rtol=1e-9, equal_nan=True, err_msg=col)
-        else:
-            assert list(a) == list(b), col
+        same = (np.allclose(a, b, rtol=1e-9, atol=0.0, equal_nan=True) if a.dtype.kind == "f"
+                else list(a) == list(b))
+        if not same:
+            moved.append(f"{col}: {list(b)} -> {list(a)}")
+    assert not moved, (
+        f"the code moved the committed Monte Carlo study {name!r}: regenerate it with "
+        f"`python -m flexexo sweep book/data/montecarlo/{name}.toml --out DIR` (about "
+        f"{REGENERATION_S[name]} s on 2 cores), copy DIR's results.parquet, study.json and "
+        f"manifest.json into book/data/montecarlo/{name}/. What moved: " + "; ".join(moved[:6]))
 
 
 @pytest.mark.parametrize("name", mc.UNCERTAINTIES)
