@@ -7,6 +7,10 @@
   again, which must give the committed verdicts exactly and the committed numbers within
   :data:`REL_TOL`, so that a change of the code that moves a map fails here until the maps
   are regenerated (``python -m flexexo sweep book/data/maps/NAME.toml --out DIR``).
+* The probed points cover every verdict of every claim, measured or not, and every
+  plausibility outcome a map holds; the case protocol the committed studies were made under
+  is recorded (``tests/data/study_protocol.json``), since a change of it may move no probed
+  number.
 * A tiny map interrupted and resumed gives the uninterrupted table; the command line runs
   a verdict map with the sweep's command.
 """
@@ -18,15 +22,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexexo.__main__ import main
+from flexexo.cli import main
 from flexexo.reproduction.claims import CLAIMS
 from flexexo.reproduction.matrix import judge_all
 from flexexo.reproduction.plausibility import plausible
 from flexexo.reproduction.reproduce import run_scenario
 from flexexo.reproduction.scenarios import scenario
 from flexexo.studies import load_map, run_map, run_sweep, verdict_spec_from_dict
-from flexexo.studies.maps import MEASURE_COLUMNS, judge_point
-from flexexo.studies.map_report import load_maps
+from flexexo.studies.maps.run import MEASURE_COLUMNS, judge_point
+from flexexo.studies.maps.report import load_maps
 
 pd = pytest.importorskip("pandas")
 pytest.importorskip("pyarrow")
@@ -81,9 +85,22 @@ def test_every_book_map_is_committed_complete():
                         "friction_factor", "mass_error", "Ts"}
 
 
+def _features(table, k: int) -> set:
+    """What point ``k`` of a map shows: its plausibility and what fails, and per claim its
+    verdict and whether it has a measured value."""
+    r = table.iloc[k]
+    out = {("plausible", bool(r["plausible"])), ("fails", r["fails"])}
+    for cid in table.attrs["spec"].claims:
+        out |= {(cid, r[cid]), (f"{cid}:measured", bool(np.isfinite(r[f"{cid}:value"])))}
+    return out
+
+
 def _probes(table) -> list:
-    """A few points of a committed map: the plausible point where most claims hold, the one
-    where fewest do, and the first implausible point."""
+    """Points of a committed map that between them show every verdict of every claim, every
+    claim measured and not, and every plausibility outcome the map holds (a greedy cover);
+    with the plausible point where most claims hold, the one where fewest do, and the first
+    implausible point. Three fixed points alone missed a change of Case 2's horizon, whose
+    effect shows only where a Case 2 run is lost late."""
     spec = table.attrs["spec"]
     held = (table[list(spec.claims)] == "reproduced").sum(axis=1)
     ok = table["plausible"].to_numpy(bool)
@@ -92,26 +109,66 @@ def _probes(table) -> list:
         picks += [int(held[ok].idxmax()), int(held[ok].idxmin())]
     if (~ok).any():
         picks.append(int(np.flatnonzero(~ok)[0]))
+    features = [_features(table, k) for k in range(len(table))]
+    left = set().union(*features) - set().union(*(features[k] for k in picks))
+    while left:
+        k = max(range(len(features)), key=lambda i: (len(features[i] & left), -i))
+        picks.append(k)
+        left -= features[k]
     return sorted(set(picks))
+
+
+#: Seconds each map took to regenerate on the 2-core machine the book is built on, lightly
+#: loaded (the last regeneration): what a failure below says a fix costs.
+REGENERATION_S = {"encoders-Ts": 34, "friction-mass": 79, "gravity-mass": 30, "pole-Ts": 34,
+                  "pole-mass": 32, "spring-gravity": 193}
+
+
+def regeneration(name: str) -> str:
+    """How to regenerate the committed map ``name``, and what it costs."""
+    return (f"the code moved the committed map {name!r}: regenerate it with `python -m "
+            f"flexexo sweep book/data/maps/{name}.toml --out DIR` (about "
+            f"{REGENERATION_S[name]} s on 2 cores), copy DIR's results.parquet, study.json and "
+            f"manifest.json into book/data/maps/{name}/, and look at the maps chapter")
+
+
+def _close(a, b) -> bool:
+    return (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, rel=REL_TOL)
 
 
 @pytest.mark.parametrize("name", BOOK_MAPS)
 def test_the_committed_map_is_what_the_code_gives(name):
     table = load_map(MAPS / name)
     spec = table.attrs["spec"]
+    moved = []
     for k in _probes(table):
         committed = table.iloc[k]
         x, y = committed[spec.axes[0].name], committed[spec.axes[1].name]
         row = judge_point(spec.point(x, y), spec.claims, spec.cases)
-        where = f"{name} point {k} ({spec.axes[0].name} = {x:g}, {spec.axes[1].name} = {y:g})"
-        assert row["plausible"] == committed["plausible"] and row["fails"] == committed["fails"], where
+        where = f"point {k} ({spec.axes[0].name} = {x:g}, {spec.axes[1].name} = {y:g})"
+        for col in ("plausible", "fails"):
+            if row[col] != committed[col]:
+                moved.append(f"{where} {col}: {committed[col]!r} -> {row[col]!r}")
         for col in MEASURE_COLUMNS:
-            assert row[col] == pytest.approx(committed[col], rel=REL_TOL, nan_ok=True), (where, col)
+            if not _close(row[col], committed[col]):
+                moved.append(f"{where} {col}: {committed[col]!r} -> {row[col]!r}")
         for cid in spec.claims:
-            assert row[cid] == committed[cid], (where, cid, row[f"{cid}:reason"])
+            if row[cid] != committed[cid]:
+                moved.append(f"{where} {cid}: {committed[cid]!r} -> {row[cid]!r} "
+                             f"({row[f'{cid}:reason']})")
             for field in ("value", "low", "high"):
-                assert row[f"{cid}:{field}"] == pytest.approx(committed[f"{cid}:{field}"],
-                                                              rel=REL_TOL, nan_ok=True), (where, cid)
+                col = f"{cid}:{field}"
+                if not _close(row[col], committed[col]):
+                    moved.append(f"{where} {col}: {committed[col]!r} -> {row[col]!r}")
+    assert not moved, regeneration(name) + ". What moved: " + "; ".join(moved[:8]) + (
+        f" and {len(moved) - 8} more" if len(moved) > 8 else "")
+
+
+def test_a_moved_map_names_the_command_that_regenerates_it():
+    assert set(REGENERATION_S) == set(BOOK_MAPS)
+    text = regeneration("pole-Ts")
+    assert "python -m flexexo sweep book/data/maps/pole-Ts.toml --out DIR" in text
+    assert "about 34 s" in text
 
 
 def _tiny(**study):
@@ -143,7 +200,7 @@ def test_the_sweep_command_runs_a_verdict_map(tmp_path, capsys):
                     '[[axis]]\nname = "Ts"\nvalues = [0.01]\n\n'
                     '[[axis]]\nname = "gravity_factor"\nvalues = [1.0]\n')
     assert main(["sweep", str(spec), "--out", str(tmp_path / "out"), "--quiet"]) == 0
-    assert "1 of 1" in capsys.readouterr().out
+    assert "1 of 1 points in" in capsys.readouterr().out
     table = load_map(tmp_path / "out")
     assert table["C4-torque"].tolist() == [judge_point(scenario("designed").assumptions,
                                                        ["C4-torque"])["C4-torque"]]
@@ -168,3 +225,25 @@ def test_a_sweep_may_say_its_kind(tmp_path):
     b = run_sweep(kinded, tmp_path / "b", progress=False)
     pd.testing.assert_frame_equal(a, b)
     assert len(a) == 1 and a["status"].tolist() == ["ok"]
+
+
+def test_the_committed_studies_were_made_under_this_protocol():
+    """The horizons, the fault, the windows and the loss criterion the committed studies
+    (maps, Monte Carlo, tuning) were computed under. A change moves them, though at the
+    probed points it may show nowhere (a shorter Case 2 changes nothing where every run is
+    lost at the fault), so it is checked here as well."""
+    import json
+
+    from flexexo.reproduction.cases import protocol
+
+    recorded = json.loads((ROOT / "tests" / "data" / "study_protocol.json").read_text())
+    changed = {k: (v, protocol().get(k)) for k, v in recorded["protocol"].items()
+               if protocol().get(k) != v}
+    changed.update({k: (None, v) for k, v in protocol().items() if k not in recorded["protocol"]})
+    assert not changed, (
+        f"the case protocol changed ({changed}): regenerate the studies of "
+        f"{', '.join(recorded['studies'])} (python -m flexexo sweep book/data/maps/NAME.toml "
+        f"--out DIR for each map, about 7 min for all six on 2 cores; the Monte Carlo specs "
+        f"likewise, about 8 min; python -m flexexo.studies.tuning book/data/tuning/spec.toml "
+        f"--out DIR, about 2 min), copy their files into book/data, then record the new "
+        f"protocol in tests/data/study_protocol.json")

@@ -8,12 +8,15 @@ import pytest
 
 from flexexo.reproduction.scenarios import AS_DESIGNED
 from flexexo.studies import montecarlo as mc
-from flexexo.studies import montecarlo_report as mr
-from flexexo.studies.maps import judge_point
+from flexexo.studies.montecarlo import report as mr
+from flexexo.studies.maps.run import judge_point
 from flexexo.studies.study import load_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 FOLDER = ROOT / "book" / "data" / "montecarlo"
+#: Seconds each committed study took to run on the 2-core machine (1 000 plants each, the
+#: last run): what a failure says a regeneration costs.
+REGENERATION_S = {"realistic": 185, "tenth": 297}
 
 
 def _spec(name="realistic", plants=1000):
@@ -83,18 +86,31 @@ def test_a_plant_with_every_factor_one_and_no_friction_judges_as_the_base():
 
 
 @pytest.mark.parametrize("name", mc.UNCERTAINTIES)
-def test_a_small_run_gives_the_committed_plants(name, tmp_path):
+def test_a_small_run_interrupted_and_resumed_gives_the_committed_plants(name, tmp_path):
     committed = mc.load_montecarlo(FOLDER / name)
-    small = mc.run_montecarlo(dataclasses.replace(_spec(name), plants=3, chunk_size=2),
-                              tmp_path / name, workers=1, progress=False)
+    spec = dataclasses.replace(_spec(name), plants=3, chunk_size=2)
+    part = mc.run_montecarlo(spec, tmp_path / name, workers=1, progress=False, max_chunks=1)
+    assert len(part) == 2 and not (tmp_path / name / "results.parquet").exists()
+    with pytest.raises(ValueError, match="not complete"):
+        mc.load_montecarlo(tmp_path / name)
+    first = (tmp_path / name / "chunks" / "chunk-00000.parquet").stat()
+    small = mc.run_montecarlo(spec, tmp_path / name, workers=1, progress=False)
+    again = (tmp_path / name / "chunks" / "chunk-00000.parquet").stat()
+    assert (again.st_ino, again.st_mtime_ns) == (first.st_ino, first.st_mtime_ns)  # not rerun
     assert len(small) == 3 and len(committed) == 1000
     want = committed.iloc[:3].reset_index(drop=True)
+    moved = []
     for col in want.columns:
         a, b = small[col].to_numpy(), want[col].to_numpy()
-        if a.dtype.kind == "f":
-            np.testing.assert_allclose(a, b, rtol=1e-9, equal_nan=True, err_msg=col)
-        else:
-            assert list(a) == list(b), col
+        same = (np.allclose(a, b, rtol=1e-9, atol=0.0, equal_nan=True) if a.dtype.kind == "f"
+                else list(a) == list(b))
+        if not same:
+            moved.append(f"{col}: {list(b)} -> {list(a)}")
+    assert not moved, (
+        f"the code moved the committed Monte Carlo study {name!r}: regenerate it with "
+        f"`python -m flexexo sweep book/data/montecarlo/{name}.toml --out DIR` (about "
+        f"{REGENERATION_S[name]} s on 2 cores), copy DIR's results.parquet, study.json and "
+        f"manifest.json into book/data/montecarlo/{name}/. What moved: " + "; ".join(moved[:6]))
 
 
 @pytest.mark.parametrize("name", mc.UNCERTAINTIES)
@@ -141,6 +157,7 @@ def test_the_sweep_command_runs_a_montecarlo_study(tmp_path):
                            str(tmp_path / "out"), "--workers", "1", "--quiet"],
                           capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert done.returncode == 0, done.stderr
+    assert "2 of 2 plants in" in done.stdout
     t = mc.load_montecarlo(tmp_path / "out")
     assert list(t["plant"]) == [0, 1] and t.attrs["study"]["format"] == mc.FORMAT
     np.testing.assert_array_equal(t[list(mc.DRAWN)].to_numpy(), _spec("tenth").factors(0, 2))

@@ -3,7 +3,7 @@
 A verdict map (:mod:`flexexo.studies.maps`) moves two unknowns on a grid; a Monte Carlo
 study draws every plant parameter the controllers do not know at once, within a stated
 :class:`Uncertainty`, and judges the claims on each drawn plant with
-:func:`flexexo.studies.maps.judge_point` (the scorecard's rules and the plausibility check;
+:func:`flexexo.studies.maps.run.judge_point` (the scorecard's rules and the plausibility check;
 nothing of the rules is written here).
 
 **The plants.** Plant ``i`` of a study is the base's
@@ -30,17 +30,13 @@ study of the same seed and uncertainty however many plants it has (:func:`draws`
     chunk_size = 50            # plants per chunk file (the unit of resumption)
     claims = ["C4-torque"]     # optional; default every claim a verdict map judges
 
-The folder is laid out as a verdict map's (``spec.toml``, ``study.json`` with the version
-and the code fingerprint, ``chunks/chunk-NNNNN.parquet``, ``results.parquet``,
-``manifest.json``). **Columns**: ``plant`` (its index), one column per :data:`DRAWN` factor
-(dimensionless), then :func:`~flexexo.studies.maps.judge_point`'s columns.
+The study is run and its folder read by :mod:`flexexo.studies.montecarlo.run`.
 """
 from __future__ import annotations
 
 import hashlib
 import json
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -49,17 +45,13 @@ import numpy as np
 from flexexo.reproduction.assumptions import PLATFORM_FRICTION, Assumptions
 from flexexo.reproduction.claims import CLAIMS, claim
 from flexexo.reproduction.scenarios import SCENARIOS, scenario
-from flexexo.studies.mapspec import DEFAULT_CLAIMS, PLAUSIBILITY_CASES
+from flexexo.studies.maps.spec import DEFAULT_CLAIMS, PLAUSIBILITY_CASES
 
-__all__ = ["Uncertainty", "REALISTIC", "TENTH", "UNCERTAINTIES", "DRAWN", "GROUP", "CARRIED", "KIND", "FORMAT",
-           "MonteCarloSpec", "montecarlo_spec_from_dict", "load_montecarlo_spec", "draws",
-           "run_montecarlo",
-           "load_montecarlo"]
+__all__ = ["Uncertainty", "REALISTIC", "TENTH", "UNCERTAINTIES", "DRAWN", "GROUP", "CARRIED",
+           "KIND", "MonteCarloSpec", "montecarlo_spec_from_dict", "load_montecarlo_spec", "draws"]
 
 #: ``[study] kind`` of a Monte Carlo study.
 KIND = "montecarlo"
-#: Version of the layout of a Monte Carlo study's ``study.json`` and table.
-FORMAT = "flexexo.montecarlo/1"
 #: The drawn factors, in the order of a plant's row of draws: the plant parameters each
 #: multiplies (``l1`` and ``l2`` carry ``lc1`` and ``lc2``), then the friction's factor.
 DRAWN = ("m1", "m2", "l1", "l2", "J1", "J2", "K1", "K2", "friction_factor")
@@ -383,164 +375,3 @@ def load_montecarlo_spec(path) -> MonteCarloSpec:
     return montecarlo_spec_from_dict(data)
 
 
-def _task(args):
-    from flexexo.studies.maps import judge_point
-
-    spec, index, factors = args
-    return {"plant": index, **dict(zip(DRAWN, (float(x) for x in factors))),
-            **judge_point(spec.plant(factors), spec.claims, spec.cases)}
-
-
-def _study_json(spec: MonteCarloSpec, fingerprint: str, done: int) -> bytes:
-    from flexexo._version import __version__
-
-    units = {"plant": "", **{n: "" for n in DRAWN}, "seeds": "", "plausible": "", "fails": "",
-             "max_windup_rad": "rad", "max_torque_Nm": "N·m", "max_motor_speed_rad_s": "rad/s"}
-    units.update({f"{c}:{k}": claim(c).unit for c in spec.claims for k in ("value", "low", "high")})
-    body = {"format": FORMAT, "kind": KIND, "name": spec.name, "version": __version__,
-            "fingerprint": fingerprint, "spec_sha256": spec.digest(), "spec": spec.describe(),
-            "size": spec.size, "chunk_size": spec.chunk_size, "n_chunks": spec.n_chunks,
-            "chunks_done": done, "complete": done == spec.n_chunks, "units": units}
-    return (json.dumps(body, indent=1, ensure_ascii=False) + "\n").encode()
-
-
-def _render(spec: MonteCarloSpec) -> str:
-    d = spec.describe()["study"]
-    return "[study]\n" + "".join(f"{k} = {json.dumps(v, ensure_ascii=False)}\n"
-                                  for k, v in d.items())
-
-
-def run_montecarlo(spec, out, *, workers: int = 2, progress: bool = True,
-                   max_chunks: int | None = None):
-    """Run a Monte Carlo study into ``out``, or finish the one there: the results.
-
-    Parameters
-    ----------
-    spec : MonteCarloSpec or path-like
-        The study, or its TOML file (copied to ``out/spec.toml``).
-    out : path-like
-        The output folder: new, empty, or written by an earlier run of the same spec under
-        the same code, whose finished chunks are kept.
-    workers : int
-        Local processes, >= 1; each judges whole plants.
-    progress : bool
-        Show a progress bar (only where stderr is a terminal).
-    max_chunks : int, optional
-        Stop after writing this many chunks (a rerun finishes the study).
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per plant written so far, in plant order; the module's columns.
-
-    Raises
-    ------
-    ValueError
-        Naming the argument: ``out`` holding files not written by a study or changed since,
-        or a study of other code or another spec; ``workers`` or ``max_chunks`` not a
-        positive integer.
-    """
-    import contextlib
-    import multiprocessing
-
-    from tqdm import tqdm
-
-    from flexexo.studies.sweep import (CHUNKS, RESULTS, STUDY, _chunk_name, _fingerprint,
-                                       _Folder, _open, _pandas, _parquet)
-
-    text = None
-    if not isinstance(spec, MonteCarloSpec):
-        text = Path(spec).read_text(encoding="utf-8")
-        spec = load_montecarlo_spec(spec)
-    for name, value in (("workers", workers), ("max_chunks", max_chunks)):
-        if value is None and name == "max_chunks":
-            continue
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"{name}: expected a positive integer, got {value!r}")
-    out = Path(out)
-    fingerprint = _fingerprint()
-    listed, study = _open(out, spec, fingerprint)
-    (out / CHUNKS).mkdir(parents=True, exist_ok=True)
-    folder = _Folder(out, listed)
-    spec_bytes = (text if text is not None else _render(spec)).encode("utf-8")
-    done = {c for c in range(spec.n_chunks)
-            if _chunk_name(c) in folder.listed and (out / _chunk_name(c)).is_file()}
-    if study is None or folder.listed.get("spec.toml") != hashlib.sha256(spec_bytes).hexdigest():
-        folder.commit({"spec.toml": spec_bytes, STUDY: _study_json(spec, fingerprint, len(done))})
-    todo = [c for c in range(spec.n_chunks) if c not in done][:max_chunks]
-    show = progress and sys.stderr is not None and sys.stderr.isatty()
-    local = workers > 1 and "fork" in multiprocessing.get_all_start_methods() and todo
-    factors = spec.factors()
-    pd = _pandas()
-    with contextlib.ExitStack() as stack:
-        pool = (stack.enter_context(multiprocessing.get_context("fork").Pool(workers))
-                if local else None)
-        bar = stack.enter_context(tqdm(total=spec.size, disable=not show, desc=spec.name,
-                                       unit="plant", file=sys.stderr))
-        for c in todo:
-            start = c * spec.chunk_size
-            stop = min(spec.size, start + spec.chunk_size)
-            tasks = [(spec, i, factors[i]) for i in range(start, stop)]
-            rows = pool.map(_task, tasks, chunksize=1) if pool is not None else list(map(_task, tasks))
-            df = pd.DataFrame(rows)
-            for col in ("plant", "seeds"):
-                df[col] = df[col].astype(np.int64)
-            done.add(c)
-            folder.commit({_chunk_name(c): _parquet(df),
-                           STUDY: _study_json(spec, fingerprint, len(done))})
-            bar.update(len(rows))
-    if len(done) == spec.n_chunks and RESULTS not in folder.listed:
-        table = pd.concat([pd.read_parquet(out / _chunk_name(c), engine="pyarrow")
-                           for c in range(spec.n_chunks)], ignore_index=True)
-        folder.commit({RESULTS: _parquet(table)})
-    return load_montecarlo(out, partial=True)
-
-
-def load_montecarlo(out, partial: bool = False):
-    """The results of a Monte Carlo study written by :func:`run_montecarlo`.
-
-    Parameters
-    ----------
-    out : path-like
-        The study's folder.
-    partial : bool
-        Give the chunks written so far if the study is not complete.
-
-    Returns
-    -------
-    pandas.DataFrame
-        ``results.parquet`` (or the chunks so far); ``attrs["study"]`` holds ``study.json``
-        and ``attrs["spec"]`` the :class:`MonteCarloSpec`.
-
-    Raises
-    ------
-    ValueError
-        If ``out`` holds no Monte Carlo study, or it is not complete and ``partial`` is false.
-    """
-    from flexexo.studies.sweep import RESULTS, STUDY, _chunk_name, _pandas
-
-    pd = _pandas()
-    out = Path(out)
-    try:
-        study = json.loads((out / STUDY).read_text())
-    except (OSError, ValueError):
-        raise ValueError(f"out: expected a folder written by run_montecarlo, got {str(out)!r}, "
-                         f"which holds no readable {STUDY}") from None
-    if study.get("format") != FORMAT:
-        raise ValueError(f"out: expected a Monte Carlo study ({FORMAT}), got "
-                         f"{study.get('format')!r} in {str(out)!r}")
-    spec = montecarlo_spec_from_dict({"study": study["spec"]["study"]})
-    if (out / RESULTS).is_file() and study.get("complete"):
-        table = pd.read_parquet(out / RESULTS, engine="pyarrow")
-    elif partial:
-        chunks = [out / _chunk_name(c) for c in range(study["n_chunks"])
-                  if (out / _chunk_name(c)).is_file()]
-        table = (pd.concat([pd.read_parquet(p, engine="pyarrow") for p in chunks],
-                           ignore_index=True) if chunks else pd.DataFrame())
-    else:
-        raise ValueError(f"out: the study in {str(out)!r} is not complete "
-                         f"({study.get('chunks_done')} of {study.get('n_chunks')} chunks); "
-                         f"rerun run_montecarlo to finish it, or pass partial=True")
-    table.attrs["study"] = study
-    table.attrs["spec"] = spec
-    return table
