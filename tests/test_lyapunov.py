@@ -371,6 +371,20 @@ def test_moreno_osorio_condition_as_quoted_and_reduced():
     assert not L.moreno_osorio_condition(K1, K2, root + 1e-6)
 
 
+def test_moreno_osorio_condition_is_homogeneous(rng):
+    """Measured in units of L (k1 and δ1 per √L, k2 per L) the loop is the same, so any gain
+    condition for it must be: the condition at L equals the one at L = 1 in scaled gains."""
+    a, b, d = 10 ** rng.uniform(-0.7, 1.0, 300), 10 ** rng.uniform(-0.3, 2.0, 300), rng.uniform(0, 0.6, 300)
+    unit = L.moreno_osorio_condition(a, b, 1.0, 0.0)
+    assert 30 < unit.sum() < 270                     # both sides of the boundary are sampled
+    for Lv in (0.01, 7.0, 199.0):
+        r = math.sqrt(Lv)
+        assert np.array_equal(L.moreno_osorio_condition(a * r, b * Lv, Lv), unit)
+        for ai, bi, di in zip(a[:40], b[:40], d[:40]):   # δ1 > 0, scaled with √L like k1
+            assert (bool(L.moreno_osorio_condition(ai * r, bi * Lv, Lv, di * r))
+                    == bool(L.moreno_osorio_condition(ai, bi, 1.0, di)))
+
+
 @pytest.mark.parametrize("k1, Lv", [(40.0, 50.0), (40.0, 199.0), (1.0, 1.0), (0.5, 1.0), (1.9, 1.0),
                                     (2.1, 1.0), (10.0, 100.0), (5.0, 30.0), (0.3, 7.0)])
 def test_lmi_boundary_matches_its_closed_form(k1, Lv):

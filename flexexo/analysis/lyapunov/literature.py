@@ -38,17 +38,26 @@ def _gains(k1, k2, L):
 
 
 def moreno_osorio_condition(k1, k2, L, delta1=0.0):
-    """Moreno and Osorio's sufficient gain condition for the super-twisting algorithm, as quoted.
+    """Moreno and Osorio's sufficient gain condition for the super-twisting algorithm (2012), as quoted.
 
     For ``ẋ1 = −k1|x1|^(1/2) sign x1 + x2 + ϱ1``, ``ẋ2 = −k2 sign x1 + ϱ2`` with
     ``|ϱ1| ≤ δ1|x1|^(1/2)`` and ``|ϱ2| ≤ δ2``, finite-time convergence if
 
         k1 > 2δ1,   k2 > k1 (5δ1 k1 + 6δ2 + 4(δ1 + δ2/k1)²) / (2(k1 − 2δ1)).
 
-    Quoted from Eq. (11) of Guo et al. (J. Phys.: Conf. Ser. 3043, 012119, 2025), which
-    attributes it to Moreno and Osorio (IEEE CDC 2008, pp. 2856–2861); Moreno and Osorio's
-    own text was not reachable, so this is a secondary quotation. Here ϱ1 = 0 and δ2 = L,
-    and the condition reduces to ``k2 > 3L + 2L²/k1²`` (the reduction is this module's).
+    The primary source is Moreno and Osorio, "Strict Lyapunov functions for the
+    super-twisting algorithm", IEEE Trans. Automatic Control 57(4):1035–1040, 2012
+    (doi:10.1109/TAC.2012.2186179), the journal version of the Lyapunov approach of their
+    conference paper (IEEE CDC 2008, pp. 2856–2861). The formula above is as Eq. (11) of
+    Guo et al. (J. Phys.: Conf. Ser. 3043, 012119, 2025) quotes it from them: the journal's
+    own text could not be read for this package, so the formula has not been compared with
+    it. What is checked (``tests/test_lyapunov.py``): the reduction, with ϱ1 = 0 and
+    δ2 = L, to ``k2 > 3L + 2L²/k1²`` (this module's); that the condition is homogeneous
+    (k1 and δ1 per √L, k2 per L leave it unchanged), as any condition for this loop must be;
+    that every gain pair it admits is also admitted by the quadratic-Lyapunov LMI
+    (:func:`sta_lmi_boundary`), as a condition derived from a quadratic Lyapunov function
+    must be; and that every such pair rejects the worst-case perturbation
+    (:func:`sta_half_turn` below 1).
 
     Parameters
     ----------
