@@ -107,3 +107,36 @@ def test_every_erratum_has_a_stated_severity():
     assert set(SEVERITY) == {"result", "proof", "notation"}
     assert all(e.get("severity") in SEVERITY for e in ERRATA), [e["id"] for e in ERRATA
                                                                if e.get("severity") not in SEVERITY]
+
+
+def _claim_id_pattern():
+    import re
+
+    ids = sorted((c.id for c in claims.CLAIMS), key=len, reverse=True)
+    return re.compile(r"(?<![\w-])(" + "|".join(re.escape(i) for i in ids) + r")(?![\w-])")
+
+
+def _texts():
+    """Every text of the dated choices and of the scenarios that a page or a file may show."""
+    from dataclasses import fields
+
+    from flexexo.reproduction import scenarios
+
+    for c in choices.CHOICES:
+        for f in fields(c):
+            val = getattr(c, f.name)
+            if f.name != "name" and isinstance(val, str):
+                yield f"{c.name}.{f.name}", val
+    for s in scenarios.SCENARIOS:
+        for name in ("label", "change", "reason"):
+            yield f"scenario {s.key}.{name}", getattr(s, name)
+    for label, _, contradicts in scenarios.BASE_CANDIDATES:
+        yield f"base candidate {label}", contradicts
+
+
+def test_the_choices_and_scenarios_name_claims_by_their_text():
+    """Their texts reach the reproduction's files and the pages: a claim is named by its text,
+    never by its id (the tables' ``name_claims`` is a safety net, not the way to write them)."""
+    pat = _claim_id_pattern()
+    found = [(where, m.group(1)) for where, text in _texts() for m in [pat.search(text)] if m]
+    assert not found, f"texts naming claims by id: {found}"

@@ -84,7 +84,8 @@ CHOICES = (
     Choice(_R + "RMSE_WINDOW", cases.RMSE_WINDOW, "s", "window",
            "Case 4's RMS errors and the reversals they are read at",
            "after the start-up, in which every law catches up with a reference that already moves; "
-           "over 0–20 s instead, C4-smaller-error's gaps as first designed were below 5 %",
+           "over 0–20 s instead, the gaps of “ISTSMC tracks with a smaller error than STSMC”, as "
+           "first designed, were below 5 %",
            FIRST_VERDICTS, SAME_COMMIT),
     Choice(_R + "STEADY", cases.STEADY, "s", "window", "Case 4's steady-state error",
            "the second half of the run", FIRST_VERDICTS, SAME_COMMIT),

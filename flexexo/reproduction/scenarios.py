@@ -30,8 +30,8 @@ the arm against gravity, where the check allows half a turn). The base is now ch
 paper's text they contradict, the first that passes every plausibility
 criterion. Read per degree, like Table 2's PID gains, the springs hold the arm
 with 0.11 rad of wind-up, and nothing printed is contradicted; the horizontal
-plane, which had already been seen to reproduce C2-ISTSMC, contradicts the
-printed G(q) and comes last. The old base stays as the column
+plane, which had already been seen to reproduce "ISTSMC overcomes the disturbance within
+0.1 s", contradicts the printed G(q) and comes last. The old base stays as the column
 ``spring-radian``, greyed with what it fails, and its ladder's verdicts are
 kept in ``book/data``.
 """
@@ -262,8 +262,11 @@ SENSITIVITY = (
              "the paper does not say how its laws were discretized beyond Ts; explicit Euler "
              "chatters at the sampling period, implicit laws do not. Hypothesis, stated before "
              "this column's verdicts were computed: the claims that compare chattering or "
-             "sampling (C4-vibration, S-sampling, C3-chatter) and the small error differences "
-             "between the two laws (C4-smaller-error, C4-reversal) measure explicit Euler's "
+             "sampling (“ISTSMC's torque vibrates less than STSMC's”, “The nonsmooth term "
+             "reduces the impact of the sampling time”, “A larger λ gives more chattering”) and "
+             "the small error differences between the two laws (“ISTSMC tracks with a smaller "
+             "error than STSMC”, “ISTSMC's error at the reversals is 40 % below STSMC's (joint "
+             "1)”) measure explicit Euler's "
              "discretization, and move towards inconclusive or not reproduced here; the PID "
              "rows, Case 1 and the tracking, torque and reversal-position rows of Case 4 stay; "
              "in Case 2 the fault is a persistent perturbation φ, of which the implicit law "
