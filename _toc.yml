@@ -35,6 +35,9 @@ parts:
       - file: notebooks/60_maps
       - file: notebooks/61_montecarlo
       - file: notebooks/62_tuning
+  - caption: Appendix
+    chapters:
+      - file: notebooks/70_history
   - caption: Back matter
     chapters:
       - file: book/glossary
