@@ -46,6 +46,9 @@ sphinx:
     math_numfig: true
     # the book's own equations read (B1), (B2), …: the paper's keep their printed numbers
     math_eqref_format: "(B{number})"
+    # ... and so do its numbered figures and tables, Figure B1, Table B1: "Figure 4" and
+    # "Table 2" are always the paper's
+    numfig_format: {"figure": "Figure B%s", "table": "Table B%s"}
     suppress_warnings: ["mystnb.unknown_mime_type"]
     napoleon_numpy_docstring: true
     napoleon_google_docstring: false

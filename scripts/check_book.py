@@ -23,6 +23,7 @@ and nothing is logged to the console at the SEVERE level.
     python scripts/check_book.py _build/html            # static checks
     python scripts/check_book.py _build/html --browser  # and the browser checks
 """
+import html
 import json
 import posixpath
 import re
@@ -258,6 +259,7 @@ def check(html_dir: str, executed_dir=None, claim_ids=None, symbols=None) -> lis
         if PAGE_SKIP.intersection(rel.parts[:-1]):
             continue
         problems += _output_problems(rel, parse_page(page))
+        problems += number_problems(rel, text)
         problems += _figure_problems(root, executed_dir, page)
         doc = _docname(root, page)
         text = page_text(page)
@@ -266,6 +268,23 @@ def check(html_dir: str, executed_dir=None, claim_ids=None, symbols=None) -> lis
             problems += text_problems(rel, text, claim_ids, symbols)
     if math_pages == 0:
         problems.append("no page renders math with the local MathJax")
+    return problems
+
+
+#: How the book numbers its own figures and captioned tables (``numfig_format`` in
+#: ``_config.yml``): "Figure B4", never the paper's "Figure 4" or Sphinx's "Fig. 4".
+OWN_NUMBER = re.compile(r"(?:Figure|Table) B\d+(?:\.\d+)*")
+_CAPTION_NUMBER = re.compile(r'<span class="caption-number">(.*?)</span>', re.S)
+
+
+def number_problems(rel, html_text: str) -> list[str]:
+    """A page's own figure or table numbers that could be read as the paper's."""
+    problems = []
+    for m in _CAPTION_NUMBER.finditer(html_text):
+        shown = " ".join(html.unescape(re.sub(r"<[^>]+>", "", m.group(1))).split())
+        if not OWN_NUMBER.fullmatch(shown):
+            problems.append(f"{rel}: numbers its own figure or table {shown!r}, which can be taken "
+                            f"for the paper's (expected 'Figure B4' or 'Table B1')")
     return problems
 
 

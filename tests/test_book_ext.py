@@ -1,5 +1,5 @@
 """The book's Sphinx extensions on fragments of pages: every verdict cell gets its verdict's
-class, and the book's own equation numbers read (B1), (B2), …"""
+class, and the book's own equation numbers read (B1), (B2), … and its figures Figure B1, …"""
 import re
 
 import pytest
@@ -112,3 +112,24 @@ def test_cells_of_short_words_keep_them_whole(tc):
     assert '<td class="words-whole">lost at 1.46 s</td>' in out
     assert '<td class="words-whole short-cell"><p>R1</p></td>' in out
     assert "<td></td>" in out
+
+
+def test_the_configuration_numbers_the_books_own_figures_with_a_B(eq):
+    """The book's configuration gives figures and tables the B, and the extension refuses one
+    that does not (Sphinx's default "Fig. %s" reads like the paper's Figure 4)."""
+    import types
+    from pathlib import Path
+
+    import yaml
+
+    config = yaml.safe_load((Path(__file__).resolve().parent.parent / "_config.yml").read_text())
+    sphinx = config["sphinx"]["config"]
+    assert sphinx["numfig"] is True
+    assert sphinx["numfig_format"]["figure"] == "Figure B%s" == eq.NUMFIG_FORMATS["figure"]
+    assert sphinx["numfig_format"]["table"] == "Table B%s" == eq.NUMFIG_FORMATS["table"]
+    eq._check_format(None, types.SimpleNamespace(math_eqref_format=sphinx["math_eqref_format"],
+                                                 numfig_format=sphinx["numfig_format"]))
+    for bad in ({}, {"figure": "Fig. %s", "table": "Table B%s"}, {"figure": "Figure B%s"}):
+        with pytest.raises(ValueError, match="numfig_format"):
+            eq._check_format(None, types.SimpleNamespace(math_eqref_format="(B{number})",
+                                                         numfig_format=bad))

@@ -488,6 +488,27 @@ def test_a_page_showing_a_claim_id_or_bookkeeping_fails(tmp_path, cb):
     assert not [p for p in problems if p.startswith(("notebooks/d.html", "book/api.html"))], problems
 
 
+def test_a_figure_numbered_like_the_papers_fails(tmp_path, cb):
+    """The book's own figures read "Figure B4": Sphinx's "Fig. 4", or "Figure 4", can be taken
+    for the paper's Figure 4."""
+    def figure(number):
+        return (f'<figure class="align-default" id="f"><img src="../_images/{PNG_NAME}" />'
+                f'<figcaption><p><span class="caption-number">{number} </span>'
+                '<span class="caption-text">Case 1.</span></p></figcaption></figure>')
+    table = '<table><caption><span class="caption-number">Table B1 </span>t</caption></table>'
+    pages = {"notebooks/own.html": page(figure("Figure B4") + figure("Figure B12") + table),
+             "notebooks/sphinx.html": page(figure("Fig. 4")),
+             "notebooks/paper.html": page(figure("Figure 4")
+                                          + '<table><caption><span class="caption-number">Table 2 '
+                                            "</span>t</caption></table>")}
+    html = make_book(tmp_path, pages)
+    problems = [p for p in cb.check(str(html), claim_ids=IDS, symbols=SYMBOLS) if "numbers its own" in p]
+    assert sorted(problems) == sorted(
+        f"notebooks/{doc}.html: numbers its own figure or table {n!r}, which can be taken for the "
+        "paper's (expected 'Figure B4' or 'Table B1')"
+        for doc, n in (("sphinx", "Fig. 4"), ("paper", "Figure 4"), ("paper", "Table 2"))), problems
+
+
 def test_a_table_symbol_without_a_legend_on_its_page_fails(tmp_path, cb):
     table = ("<table><tr><th>claim</th><th>as designed</th></tr><tr><td>a</td><td>✔ reproduced</td>"
              "<td>? <small>3/20</small></td><td>⊘ not testable †</td></tr></table>")
