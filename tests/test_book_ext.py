@@ -31,6 +31,10 @@ def eq(load_module):
     ("↑ ⊘", ("not testable", True)),
     ("↑ see row", ("see row", True)),
     ("  ✔\n reproduced ", ("reproduced", False)),
+    # the stability chapters' checks: ✔ holds, ◐ holds in part, ✘ fails, with what decided
+    ("✔ holds", ("reproduced", False)), ("◐ holds in part", ("partly", False)),
+    ("✘ fails", ("not reproduced", False)), ("✘ violated", ("not reproduced", False)),
+    ("✔ -0.64", ("reproduced", False)), ("✘ +0.98", ("not reproduced", False)),
     ("2.5 s", None), ("", None), ("↑", None), ("✔x", None), ("?why", None),
     ("not testable", None), ("reproduced", None), ("the claim (✘ → ✔)", None),
 ])

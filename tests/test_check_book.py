@@ -455,11 +455,16 @@ def test_the_browser_fails_a_verdict_cell_without_its_class_or_colour(tmp_path, 
                                           + "</tr></table>"),
         "notebooks/shared.html": page("<table><tr>" + verdict_td("✘ not reproduced", "not reproduced",
                                                                  "#c9dcf6") + "</tr></table>"),
+        # a stability chapter's check ("◐ holds in part") is a verdict cell too
+        "notebooks/stability.html": page("<table><tr>" + verdict_td("◐ holds in part", colour="#fff3b0")
+                                         + "</tr></table>"),
     }
     html = make_book(tmp_path / "bad", pages, math_page=False)
     problems = cb.browse(html, pages=list(pages), symbols=SYMBOLS)
     assert any(p.startswith("notebooks/unmarked.html: a cell showing '⊘ not testable' lacks the class "
                             "verdict-not-testable") for p in problems), problems
+    assert any(p.startswith("notebooks/stability.html: a cell showing '◐ holds in part' lacks the class "
+                            "verdict-partly") for p in problems), problems
     assert any(p.startswith("'reproduced' has 2 colours") and "notebooks/recoloured.html" in p
                for p in problems), problems
     assert any("'not reproduced' and 'inconclusive' share the colour" in p
@@ -527,6 +532,22 @@ def test_a_table_symbol_without_a_legend_on_its_page_fails(tmp_path, cb):
         "notebooks/without.html: its tables show ⊘ but no legend on the page says '⊘ not testable' or what "
         "else it means",
         "notebooks/without.html: its tables show † but the page never explains it"]), mine
+
+
+def test_a_stability_table_needs_its_own_legend(tmp_path, cb):
+    """The stability chapters' ✔/◐/✘ mean holds / holds in part / fails: their tables count as
+    verdict tables, and a page that shows them without saying what they mean fails."""
+    table = ("<table><tr><th>step</th><th>verdict</th></tr><tr><td>Lemma 2</td><td>✔ holds</td></tr>"
+             "<tr><td>Lemma 3</td><td>◐ holds in part</td></tr><tr><td>Eq. (26)</td><td>✘ +0.98</td></tr>"
+             "</table>")
+    legend = "<p>✔ holds, ◐ holds in part (for some λ only), ✘ fails as printed.</p>"
+    pages = {"notebooks/with.html": page(table + legend), "notebooks/without.html": page(table)}
+    html = make_book(tmp_path, pages)
+    problems = cb.check(str(html), claim_ids=IDS, symbols=SYMBOLS)
+    assert not [p for p in problems if p.startswith("notebooks/with.html")], problems
+    mine = sorted(p.split(": ", 1)[1].split(" but ")[0] for p in problems
+                  if p.startswith("notebooks/without.html"))
+    assert mine == sorted(f"its tables show {sym}" for sym in "✔◐✘"), mine
 
 
 # ------------------------------------------------------------------ glued numbers
