@@ -615,6 +615,11 @@ def test_each_root_cause_decides_what_the_matrix_says_it_decides(reproduction):
             assert len(hits) == sum(c.premise == rc.key for c in judged) == 4
         elif rc.kind == "ladder":
             assert len(hits) == sum(not matrix.is_plausible(s.key) for s in scenarios_module.LADDER)
+        elif rc.kind == "case":  # the case's claims not reproduced on the base, the PID's aside
+            failing = [c.text for c in judged if c.case == rc.key and c.premise != "pid_stable"
+                       and matrix.verdicts[c.id]["designed"].verdict in ("not reproduced",
+                                                                         "not testable")]
+            assert [h.rsplit(" (", 1)[0] for h in hits] == failing and failing
     labels = set()
     root = _Path(__file__).resolve().parents[1]
     for nb in list((root / "notebooks").glob("*.ipynb")) + list((root / "book").glob("*.ipynb")):
@@ -673,4 +678,5 @@ def test_the_case_pages_glue_every_name_their_prose_uses(reproduction):
         prose = "\n".join("".join(c["source"]) for c in cells if c["cell_type"] == "markdown")
         used = set(re.findall(r"\{glue:figure\}\s+(\w+)", prose) + re.findall(r"\{glue(?::\w+)?\}`(\w+)", prose))
         made = set(case_page.CASE_PAGES[case].glue_names) | (set(glued) if case == "case2" else set())
+        made |= {case_page.STEP_PROBE_FIGURE} if case == "case1" else set()
         assert used == made, (nb, sorted(used ^ made))

@@ -35,7 +35,7 @@ from flexexo.reproduction.tables import joint_numbers_table, numbers_table, verd
 from flexexo.sim.loss import DEFAULT_LOSS
 
 __all__ = ["FigureSpec", "PageSpec", "CASE_PAGES", "CasePage", "case_page", "lambda_table",
-           "fault_budget", "caption_texts", "DOWNLOADS"]
+           "fault_budget", "caption_texts", "DOWNLOADS", "STEP_PROBE_FIGURE"]
 
 #: Where the download bundles are written, relative to the book's root: beside the
 #: reproduction, under ``_build``, which is not tracked.
@@ -104,6 +104,10 @@ class PageSpec:
     def glue_names(self) -> tuple:
         """Every name :meth:`CasePage.figures` glues: the figures' and the captions' texts."""
         return tuple(f.glue for f in self.figures) + tuple(caption_texts(self.case))
+
+
+#: The glue name of Case 1's step-probe figure (:meth:`CasePage.step_probe_figure`).
+STEP_PROBE_FIGURE = "case1_sliding"
 
 
 def _figs(case: str, keys, joints=(1,)) -> tuple:
@@ -443,6 +447,51 @@ class CasePage:
         _show(table)
         for name, text in glued.items():
             glue(name, text, display=False)
+
+    def _step_probe_rung(self):
+        if self.spec.case != "case1":
+            raise ValueError(f"case: expected 'case1' for the step probe, got {self.spec.case!r}")
+        from flexexo.reproduction.scenarios import scenario
+
+        return scenario("designed").assumptions
+
+    def step_probe(self) -> None:
+        """Case 1: display :mod:`~flexexo.reproduction.step_probe`'s table on the base rung and
+        what it shows, in words.
+
+        Raises
+        ------
+        ValueError
+            If this is not Case 1's page.
+        """
+        from flexexo.reproduction import step_probe
+
+        base = self._step_probe_rung()
+        rows = step_probe.step_probe(base)
+        _show(step_probe.probe_markdown(rows) + "\n\n" + step_probe.probe_summary(rows, base))
+
+    def step_probe_figure(self, name: str = STEP_PROBE_FIGURE) -> None:
+        """Case 1: glue (and display) :func:`~flexexo.reproduction.step_probe.plot_sliding`
+        on the base rung under ``name``.
+
+        Parameters
+        ----------
+        name : str
+            The glue name the chapter's ``{glue:figure}`` uses.
+
+        Raises
+        ------
+        ValueError
+            If this is not Case 1's page.
+        """
+        import matplotlib.pyplot as plt
+        from myst_nb import glue
+
+        from flexexo.reproduction import step_probe
+
+        fig = step_probe.plot_sliding(self._step_probe_rung())
+        glue(name, fig, display=True)
+        plt.close(fig)
 
 
 def _show(markdown: str) -> None:

@@ -139,6 +139,10 @@ class RootCause:
 ROOT_CAUSES = (
     RootCause("Table 2's PID destabilizes the arm under every reading of its gains scanned, so "
               "every claim about the PID is untestable", "premise", "pid_stable", ("pid-scan",)),
+    RootCause("with the exact model and the reproduction's surface, both sliding-mode laws lose "
+              "the arm after Case 1's step at Table 1's sample time; a shorter sample time, a "
+              "smaller step or the faster surface keeps it, the implicit laws do not",
+              "case", "1", ("case1-sampling",)),
     RootCause("Case 2's fault perturbs the sliding dynamics far beyond what Table 2's integral "
               "gain can absorb in the paper's recovery times", "case", "2", ("case2-section",)),
     RootCause("the tracking times are those of the sliding surface the reproduction had to choose "
