@@ -238,10 +238,11 @@ def test_angle_bound_beyond_the_trigonometry_is_refused():
 
 
 @pytest.mark.parametrize("substeps, friction, integrator", [(20, False, "rk4"), (9, True, "rk8")])
-def test_a_large_graph_is_neither_flattened_nor_given_lanes(substeps, friction, integrator):
+def test_a_large_graph_is_not_flattened_but_has_lanes_from_its_parts(substeps, friction, integrator):
     """Flattening a graph of many steps (a looped RK4 or the eighth-order steps) into one C
     function makes its compile time explode (a vectorized build of RK8 x 9 took minutes):
-    such graphs keep their own structure, and their batches run the plants one by one."""
+    such graphs keep their own structure for single runs, and their batches run their
+    parts on the lanes (tests/test_friction_lanes.py)."""
     p = fx.Params.paper()
     ctrl = fx.ISTSMC.paper(p)
     est = fx.Sensor().estimator()
@@ -249,9 +250,21 @@ def test_a_large_graph_is_neither_flattened_nor_given_lanes(substeps, friction, 
                                          integrator=integrator)
     assert engine._flattened(sample) is sample
     h = closed_loop._horizon(ctrl, substeps, True, friction, est, integrator=integrator)
-    assert h.lanes() is None
+    assert h.lanes() is not None
     small = sample_graph._sample_function(ctrl, 5, False, est)
     assert engine._flattened(small) is not small
+
+
+def test_an_unrolled_graph_too_large_to_flatten_has_no_lanes(monkeypatch):
+    """Steps unrolled into one graph have no loop to take apart: beyond the flattening
+    limit, such a batch runs its plants one by one."""
+    monkeypatch.setattr(engine, "_FLATTEN_MAX", 1000)
+    p = fx.Params.paper()
+    est = fx.Sensor().estimator()
+    sample = sample_graph._sample_function(fx.ISTSMC.paper(p), 5, False, est)
+    parts = lambda: sample_graph._sample_parts(fx.ISTSMC.paper(p), 5, False, est)  # noqa: E731
+    assert parts() is None and engine._flattened(sample) is sample
+    assert engine._lanes_driver(sample, parts) is None
 
 
 def test_batch_takes_the_integrator_of_single_runs():

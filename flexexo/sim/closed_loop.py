@@ -24,6 +24,7 @@ and builds the inputs, the initial state and the one-sample graph
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,7 +43,8 @@ from flexexo.sim.references import Reference
 from flexexo.sim.results import DIAG_LABELS, STATE_LABELS, SimulationResult
 from flexexo.sim._runs import (_check_memory, _compile_flag, _Inputs, _python_loop,
                                _record_every, _Recording, _shared_inputs)
-from flexexo.sim.sample_graph import _integrator, _quantize, _sample_function, _substeps
+from flexexo.sim.sample_graph import (_integrator, _quantize, _sample_function, _sample_parts,
+                                      _substeps)
 
 __all__ = ["ClosedLoop", "rest_state"]
 
@@ -182,9 +184,11 @@ def _horizon(controller: Controller, substeps: int, compile: bool,
     key = (_structure(controller, substeps, with_friction, estimator, integrator), compile)
     if key not in _HORIZONS:
         fn = _sample_function(controller, substeps, with_friction, estimator, integrator)
+        parts = functools.partial(_sample_parts, controller, substeps, with_friction, estimator,
+                                  integrator)  # the batch's lane form of a looped sample
         # Verified against its recorded sha256 and its permissions before loading; an
         # unusable cache (which warns once) or no compiler leaves the CasADi VM.
-        _HORIZONS[key] = engine.horizon_for(fn, compile)
+        _HORIZONS[key] = engine.horizon_for(fn, compile, parts)
     return _HORIZONS[key]
 
 

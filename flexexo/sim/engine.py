@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 
 from flexexo import _compile
-from flexexo.sim import lanes
+from flexexo.sim import lanes, layouts
 from flexexo.sim.layouts import ANGLES, INPUT, RATES, RECORD
 
 __all__ = ["CHUNK", "LLONG_MAX", "Horizon", "c_integer", "horizon_for", "run_chunked", "run_batch"]
@@ -191,11 +191,17 @@ class Horizon:
         Whether the C driver runs it (else CasADi's VM).
     fn : ctypes function, optional
         The C driver ``flexexo_horizon`` (needed when ``compiled``).
+    parts : callable, optional
+        ``parts() ->`` :class:`~flexexo.sim.sample_graph.SampleParts` or None: the
+        same sample in its parts, for the lane form of a sample whose
+        integration is a loop (too large to flatten); called when the batch
+        driver is first asked for.
     """
 
     sample: ca.Function
     compiled: bool
     fn: object = None
+    parts: object = None
 
     def __post_init__(self):
         self._blocks = {}  # VM path: mapaccum Functions by block length
@@ -205,12 +211,13 @@ class Horizon:
         """The compiled batch driver over :data:`flexexo.sim.lanes.LANES` plants, or None.
 
         Built on first use (and kept in the compiled-code cache); None when
-        this horizon is not compiled, its sample graph has no lane form, or
-        the vectorized library cannot be built here (the batch then runs its
-        plants one after the other, with the same results).
+        this horizon is not compiled, its sample graph has no lane form (too
+        large to flatten, and not given in :attr:`parts`), or the vectorized
+        library cannot be built here (the batch then runs its plants one
+        after the other, with the same results).
         """
         if self._lanes is False:
-            self._lanes = _lanes_driver(self.sample) if self.compiled else None
+            self._lanes = _lanes_driver(self.sample, self.parts) if self.compiled else None
         return self._lanes
 
     def run_chunk(self, xa: np.ndarray, U: np.ndarray, P: np.ndarray, k0: int, every: int,
@@ -323,13 +330,15 @@ def first_outside(rec: np.ndarray, bounds) -> int | None:
     return int(idx[0]) if idx.size else None
 
 
-def _casadi_source(sample: ca.Function) -> str:
+def _casadi_source(*functions: ca.Function) -> str:
+    """CasADi's C code of ``functions``, in one file (the first is ``casadi_f0``, and so on)."""
     import tempfile
     from pathlib import Path
 
     with tempfile.TemporaryDirectory() as tmp:
         gen = ca.CodeGenerator("sample.c", {"with_header": False})
-        gen.add(sample)
+        for fn in functions:
+            gen.add(fn)
         gen.generate(tmp + "/")
         return Path(tmp, "sample.c").read_text()
 
@@ -393,23 +402,40 @@ def _load_entry(name: str, path: str):
     return fn
 
 
-def _lanes_driver(sample: ca.Function):
-    """The batch driver for ``sample`` (see :mod:`flexexo.sim.lanes`), or None."""
+def _lanes_driver(sample: ca.Function, parts=None):
+    """The batch driver for ``sample`` (see :mod:`flexexo.sim.lanes`), or None.
+
+    A sample small enough to flatten is rewritten whole. One that is not, and
+    whose integration is a loop, has its parts rewritten instead (``parts()``,
+    :class:`~flexexo.sim.sample_graph.SampleParts`): the law's part, the
+    right-hand side and each stage's point, each flattened, looped over
+    stages and steps in C (:func:`flexexo.sim.lanes.looped_source`), so that
+    the code grows neither with the steps nor with the stages.
+    """
     flat = _flattened(sample)
-    if flat is sample:  # too large to flatten: no lane form
-        return None
     try:
-        code = lanes.lane_source(_casadi_source(flat))
+        if flat is not sample:
+            code = lanes.lane_source(_casadi_source(flat))
+        else:
+            got = parts() if parts is not None else None
+            if got is None:  # too large to flatten, and not a loop of steps: no lane form
+                return None
+            given = (got.head, got.rhs, *got.stages, got.update)
+            flat = [_flattened(part) for part in given]
+            if any(f is g for f, g in zip(flat, given)):  # a part too large to flatten
+                return None
+            code = lanes.looped_source(_casadi_source(*flat), got.steps, len(got.stages),
+                                       layouts.STEP)
     except ValueError:
         return None
-    code += lanes.BATCH_DRIVER.format(n_xa=flat.size1_in(0), n_u=flat.size1_in(1),
-                                      n_p=flat.size1_in(2), n_rec=flat.size1_out(1),
-                                      outside=lanes.outside_source(flat.size1_out(1)))
+    code += lanes.BATCH_DRIVER.format(n_xa=sample.size1_in(0), n_u=sample.size1_in(1),
+                                      n_p=sample.size1_in(2), n_rec=sample.size1_out(1),
+                                      outside=lanes.outside_source(sample.size1_out(1)))
     return _compile.load_external("flexexo_batch", code, "flexexo_batch", loader=_load_entry,
                                   flags=_compile.VECTOR_CFLAGS, quiet=True)
 
 
-def horizon_for(sample: ca.Function, compile: bool) -> Horizon:
+def horizon_for(sample: ca.Function, compile: bool, parts=None) -> Horizon:
     """A :class:`Horizon` for ``sample``: compiled if asked and possible, else the VM.
 
     Parameters
@@ -419,6 +445,9 @@ def horizon_for(sample: ca.Function, compile: bool) -> Horizon:
     compile : bool
         Try to compile (a missing compiler or an unusable cache falls back to
         the VM; the cache warns once per process, see the README).
+    parts : callable, optional
+        ``parts() ->`` :class:`~flexexo.sim.sample_graph.SampleParts` or None, for
+        the batch's lane form of a sample too large to flatten (:attr:`Horizon.parts`).
 
     Returns
     -------
@@ -435,8 +464,8 @@ def horizon_for(sample: ca.Function, compile: bool) -> Horizon:
             fn = _compile.load_external("flexexo_horizon", src, "flexexo_horizon",
                                         loader=_load_entry)
         if fn is not None:
-            return Horizon(sample, True, fn)
-    return Horizon(sample, False)
+            return Horizon(sample, True, fn, parts)
+    return Horizon(sample, False, parts=parts)
 
 
 def run_chunked(horizon: Horizon, xa0, inputs, n: int, P, every: int, bounds,

@@ -24,7 +24,8 @@ import re
 
 from flexexo.sim.layouts import ANGLES, RATES
 
-__all__ = ["LANES", "OUTSIDE_C", "outside_source", "lane_source", "BATCH_DRIVER"]
+__all__ = ["LANES", "OUTSIDE_C", "outside_source", "lane_function", "lane_source", "LOOPED_C",
+           "looped_source", "BATCH_DRIVER"]
 
 #: Plants per group: sixteen doubles, two 512-bit vectors per statement. Two independent
 #: chains of operations keep the vector units busier than one: on the benchmark's batch,
@@ -32,6 +33,12 @@ __all__ = ["LANES", "OUTSIDE_C", "outside_source", "lane_source", "BATCH_DRIVER"
 LANES = 16
 
 _VAR = re.compile(r"\ba(\d+)\b")
+_CALL = re.compile(r"\b([A-Za-z_]\w*)\(")
+#: Calls the compiler turns into vector instructions (CasADi's square, and libm's square
+#: root, absolute value and floor, which are exact); any other call is made lane by lane.
+_VECTOR_CALLS = frozenset({"casadi_sq", "sqrt", "fabs", "floor"})
+#: C's short-circuit operators: control flow, which keeps a loop from vectorizing.
+_BRANCH = re.compile(r"\|\||&&")
 
 
 def _body(source: str, fn: str = "casadi_f0") -> tuple[int, int, str]:
@@ -40,6 +47,85 @@ def _body(source: str, fn: str = "casadi_f0") -> tuple[int, int, str]:
     open_ = source.index("{", start) + 1
     close = source.index("\n  return 0;\n}", open_)
     return open_, close, source[open_:close]
+
+
+def lane_function(source: str, fn: str = "casadi_f0", name: str = "fx_lanes",
+                  shared: tuple = (1,)) -> str:
+    """The body of CasADi's function ``fn`` in ``source`` rewritten over the lanes, as ``name``.
+
+    ``static void name(arg, res)``: the inputs numbered in ``shared`` are the
+    same for every lane (one vector); the other inputs and every output are
+    structure-of-arrays (element ``i`` of lane ``l`` at ``i * FX_LANES + l``).
+    ``source`` must define ``FX_LANES`` before the result.
+
+    Parameters
+    ----------
+    source : str
+        Generated code holding ``fn``, a flat function (one that calls no other).
+    fn : str
+        The name CasADi gave the function (``casadi_f0`` for the first added).
+    name : str
+        The name of the rewritten function.
+    shared : tuple of int
+        The inputs read once for all lanes.
+
+    Returns
+    -------
+    str
+        C source of ``name``.
+
+    Raises
+    ------
+    ValueError
+        If the function calls another or has a statement this rewriting does
+        not know (the batch then runs its plants one after the other).
+    """
+    _, _, body = _body(source, fn)
+    if re.search(r"\bcasadi_f\d+\(", body):
+        raise ValueError("internal: expected the code of one flattened Function")
+    decls, groups, ins, outs = [], [[]], set(), set()
+    for line in body.strip("\n").split("\n"):
+        s = line.strip()
+        if s.startswith("casadi_real "):
+            names = [n.strip() for n in s[len("casadi_real "):-1].split(",")]
+            decls.append("  casadi_real " + ", ".join(f"{n}[FX_LANES]" for n in names) + ";")
+            continue
+        m = re.fullmatch(r"(a\d+)=arg\[(\d+)\]\? arg\[\2\]\[(\d+)\] : 0;", s)
+        if m:
+            a, j, i = m.groups()
+            ins.add(int(j))
+            groups[-1].append(f"{a}[l]=in{j}[{i if int(j) in shared else f'{i}*FX_LANES+l'}];")
+            continue
+        m = re.fullmatch(r"if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=(a\d+);", s)
+        if m:
+            j, i, a = m.groups()
+            outs.add(int(j))
+            groups[-1].append(f"out{j}[{i}*FX_LANES+l]={a}[l];")
+            continue
+        m = re.fullmatch(r"(a\d+)=([^;]*);", s)
+        if m and "[" not in m.group(2) and "arg" not in m.group(2):
+            a, rhs = m.groups()
+            stmt = f"{a}[l]={_VAR.sub(lambda v: f'a{v.group(1)}[l]', rhs)};"
+            if set(_CALL.findall(rhs)) <= _VECTOR_CALLS and not _BRANCH.search(rhs):
+                groups[-1].append(stmt)
+            else:  # a scalar call or a branch, lane by lane: alone in its loop, so that
+                groups += [[stmt], []]  # the statements around it vectorize
+            continue
+        raise ValueError(f"internal: no lane form for the statement {s!r}")
+    # The drivers never pass overlapping inputs and outputs (see BATCH_DRIVER, LOOPED_C).
+    ptrs = [f"  const casadi_real* in{j} = arg[{j}];" for j in sorted(ins)] \
+        + [f"  casadi_real* out{j} = res[{j}];" for j in sorted(outs)]
+    # ivdep: the compiler cannot see that the pointers never overlap, and would otherwise
+    # check each pair at run time, or give up vectorizing a loop that reads many of them.
+    loops = ["#pragma GCC ivdep\n  for (l=0;l<FX_LANES;++l) {\n"
+             + "\n".join(f"    {t}" for t in g) + "\n  }" for g in groups if g]
+    return (f"\nstatic void {name}(const casadi_real** arg, casadi_real** res) {{\n  int l;\n"
+            + "\n".join(decls + ptrs + loops) + "\n}\n")
+
+
+def _helpers(source: str) -> str:
+    """CasADi's definitions and helpers in ``source``: everything before its first function."""
+    return source[:source.index("\nstatic int casadi_f")]
 
 
 def lane_source(source: str, lanes: int = LANES) -> str:
@@ -69,36 +155,94 @@ def lane_source(source: str, lanes: int = LANES) -> str:
     """
     if "casadi_f1(" in source:
         raise ValueError("internal: expected the code of one flattened Function")
-    _, _, body = _body(source)
-    out = []
-    for line in body.strip("\n").split("\n"):
-        s = line.strip()
-        if s.startswith("casadi_real "):
-            names = [n.strip() for n in s[len("casadi_real "):-1].split(",")]
-            out.append("  casadi_real " + ", ".join(f"{n}[FX_LANES]" for n in names) + ";")
-            continue
-        m = re.fullmatch(r"(a\d+)=arg\[(\d)\]\? arg\[\2\]\[(\d+)\] : 0;", s)
-        if m:
-            a, j, i = m.groups()
-            at = i if j == "1" else f"{i}*FX_LANES+l"
-            out.append(f"  for (l=0;l<FX_LANES;++l) {a}[l]=arg[{j}][{at}];")
-            continue
-        m = re.fullmatch(r"if \(res\[(\d)\]!=0\) res\[\1\]\[(\d+)\]=(a\d+);", s)
-        if m:
-            j, i, a = m.groups()
-            out.append(f"  for (l=0;l<FX_LANES;++l) res[{j}][{i}*FX_LANES+l]={a}[l];")
-            continue
-        m = re.fullmatch(r"(a\d+)=([^;]*);", s)
-        if m and "[" not in m.group(2) and "arg" not in m.group(2):
-            a, rhs = m.groups()
-            rhs = _VAR.sub(lambda v: f"a{v.group(1)}[l]", rhs)
-            out.append(f"  for (l=0;l<FX_LANES;++l) {a}[l]={rhs};")
-            continue
-        raise ValueError(f"internal: no lane form for the statement {s!r}")
-    head = source[:source.index("\nstatic int casadi_f0(")]
-    return (f"#define FX_LANES {int(lanes)}\n" + head
-            + "\nstatic void fx_lanes(const casadi_real** arg, casadi_real** res) {\n  int l;\n"
-            + "\n".join(out) + "\n}\n")
+    body = lane_function(source)
+    return f"#define FX_LANES {int(lanes)}\n" + _helpers(source) + body
+
+
+#: One sample over the lanes from its parts (:class:`flexexo.sim.sample_graph.SampleParts`):
+#: ``fx_head``, then ``FX_STEPS`` steps, each ``FX_NK`` stages (``fx_stage<j>`` gives the
+#: point, ``fx_rhs`` the slope there) and ``fx_update``, whose state starts the next step.
+#: ``{steps}``, ``{n_x}``, ``{n_step}``, ``{n_k}``, ``{stages}``, ``{n_rhs}``, ``{rhs_args}``
+#: and ``{Ts}`` are filled in from :data:`flexexo.sim.layouts.STEP`.
+LOOPED_C = r"""
+#define FX_STEPS {steps}
+#define FX_NX {n_x}
+#define FX_NSTEP {n_step}
+#define FX_NK {n_k}
+
+typedef void (*fx_part)(const casadi_real**, casadi_real**);
+
+/* arg and res as the sample's: xa, u (shared), P in; xa_next, rec out. No part runs in
+   place: each reads its inputs while it writes its output. */
+static void fx_lanes(const casadi_real** arg, casadi_real** res) {{
+  static const fx_part stage[FX_NK] = {{{stages}}};
+  casadi_real in[FX_NSTEP * FX_LANES], x[2][FX_NX * FX_LANES], xs[FX_NX * FX_LANES],
+    k[FX_NK][FX_NX * FX_LANES];
+  const casadi_real *farg[{n_rhs}], *sarg[FX_NK + 2];
+  casadi_real *hres[3], *r[1];
+  int j, s;
+  /* the head writes the first step's inputs, xa_next after its x, and the record */
+  hres[0] = in; hres[1] = res[0] + FX_NX * FX_LANES; hres[2] = res[1];
+  fx_head(arg, hres);
+  farg[0] = xs;
+{rhs_args}
+  sarg[0] = in;  /* the first step starts from the sample's state */
+  sarg[1] = in + {Ts} * FX_LANES;
+  for (s = 0; s < FX_NK; ++s) sarg[s + 2] = k[s];
+  for (j = 0; j < FX_STEPS; ++j) {{
+    for (s = 0; s < FX_NK; ++s) {{
+      r[0] = xs; stage[s](sarg, r);
+      r[0] = k[s]; fx_rhs(farg, r);
+    }}
+    r[0] = j + 1 == FX_STEPS ? res[0] : x[j % 2];
+    fx_update(sarg, r);
+    sarg[0] = r[0];
+  }}
+}}
+"""
+
+
+def looped_source(source: str, steps: int, n_stages: int, step_layout, lanes: int = LANES) -> str:
+    """A sample in parts over ``lanes`` plants, as ``fx_lanes(arg, res)`` (see :func:`lane_source`).
+
+    Parameters
+    ----------
+    source : str
+        The generated code of the flattened parts of
+        :class:`flexexo.sim.sample_graph.SampleParts`, added in the order
+        ``head`` (``casadi_f0``), ``rhs`` (``casadi_f1``), the ``n_stages``
+        stages, ``update``.
+    steps : int
+        Steps of the integrator per sample.
+    n_stages : int
+        Evaluations of the right-hand side per step.
+    step_layout : flexexo.sim.layouts.Layout
+        The step's inputs (:data:`flexexo.sim.layouts.STEP`): ``head``'s first
+        output packs them, ``rhs`` takes the blocks before ``Ts`` in this order.
+    lanes : int
+        Plants side by side.
+
+    Returns
+    -------
+    str
+        CasADi's helpers, each part over the lanes, and ``fx_lanes``.
+
+    Raises
+    ------
+    ValueError
+        If a part has a statement with no lane form.
+    """
+    names = ["fx_head", "fx_rhs", *(f"fx_stage{j}" for j in range(n_stages)), "fx_update"]
+    parts = "".join(lane_function(source, f"casadi_f{i}", name, shared=(1,) if i == 0 else ())
+                    for i, name in enumerate(names))
+    rhs = [b for b, _ in step_layout.blocks][:-1]  # all but Ts
+    args = "\n".join(f"  farg[{i}] = in + {step_layout.slice(b).start} * FX_LANES;  /* {b} */"
+                     for i, b in enumerate(rhs) if i > 0)
+    return (f"#define FX_LANES {int(lanes)}\n" + _helpers(source) + parts
+            + LOOPED_C.format(steps=int(steps), n_x=step_layout.slice("x").stop,
+                              n_step=step_layout.size, n_k=int(n_stages),
+                              stages=", ".join(names[2:-1]), n_rhs=len(rhs), rhs_args=args,
+                              Ts=step_layout.slice("Ts").start))
 
 
 #: The divergence check of one record (``{n_rec}``, ``{angles}``, ``{rates}`` filled in):

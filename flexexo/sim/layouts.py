@@ -15,6 +15,9 @@ the package writes index arithmetic of its own.
   resolution, torque limit, rate flag and the controller's constants.
 * :func:`augmented` — the loop's state: the plant, the controller and the
   rate estimator.
+* :data:`STEP` — the inputs of one integration step between samples: the
+  plant's state, the held and the external torques, the plant, friction and
+  the sample time.
 
 Examples
 --------
@@ -29,7 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Layout", "INPUT", "RECORD", "settings", "augmented", "N_PLANT", "N_FRICTION"]
+__all__ = ["Layout", "INPUT", "RECORD", "STEP", "settings", "augmented", "N_PLANT",
+           "N_FRICTION"]
 
 #: Length of :meth:`flexexo.model.params.Params.to_vector`.
 N_PLANT = 15
@@ -146,6 +150,13 @@ INPUT = Layout("input", (("r", 10), ("noise", 4), ("gain", 2), ("w", 4)))
 
 #: One row of the record per sample; it describes the sample's start.
 RECORD = Layout("record", (("x", 8), ("y", 8), ("tau", 2), ("tau_applied", 2), ("diag", 4)))
+
+#: The inputs of one integration step, in the order of the step Function's arguments
+#: (:func:`flexexo.sim.sample_graph.zoh_step` before its sample time is fixed): the state
+#: [rad, rad/s], the held torque and the external torques [N·m], the plant, both motors'
+#: friction and the sample time [s].
+STEP = Layout("step", (("x", 8), ("tau", 2), ("w", 4), ("plant", N_PLANT),
+                       ("friction", N_FRICTION), ("Ts", 1)))
 
 #: Entries of :data:`RECORD`'s ``x`` that are angles, and that are rates (the state order).
 ANGLES, RATES = (0, 1, 4, 5), (2, 3, 6, 7)

@@ -14,6 +14,7 @@ follow :mod:`flexexo.sim.layouts`.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -171,15 +172,55 @@ def _substep_function(substeps: int, with_friction: bool, unroll: int = 1,
     x, tau, w = ca.SX.sym("x", 8), ca.SX.sym("tau", 2), ca.SX.sym("w", 4)
     p, fr, Ts = ca.SX.sym("p", N_P), ca.SX.sym("fric", 10), ca.SX.sym("Ts")
     plant = casadi_function("plant_rhs")
-
-    def f(xs):
-        if not with_friction:  # leaves exp/tanh out of the graph when there is no friction
-            return plant(xs, tau, w, p)
-        tf = ca.vertcat(Friction.torque(xs[6], fr[0:5], ca), Friction.torque(xs[7], fr[5:10], ca))
-        return plant(xs, tau, w - ca.vertcat(0, 0, tf), p)
-
+    f = lambda xs: _rhs(plant, xs, tau, w, p, fr, with_friction)  # noqa: E731
     step = _STEPS[integrator][0]
     return ca.Function("substep", [x, tau, w, p, fr, Ts], [step(f, x, Ts / substeps, unroll)])
+
+
+def _rhs(plant, xs, tau, w, p, fr, with_friction: bool):
+    """The plant's right-hand side at ``xs`` under the held torque, external torques and friction."""
+    if not with_friction:  # leaves exp/tanh out of the graph when there is no friction
+        return plant(xs, tau, w, p)
+    tf = ca.vertcat(Friction.torque(xs[6], fr[0:5], ca), Friction.torque(xs[7], fr[5:10], ca))
+    return plant(xs, tau, w - ca.vertcat(0, 0, tf), p)
+
+
+def _rhs_function(with_friction: bool) -> ca.Function:
+    """:func:`_rhs` as a Function, ``rhs(x, tau, w, p, fric) -> xdot`` (the first blocks of
+    :data:`~flexexo.sim.layouts.STEP`)."""
+    x, tau, w = ca.SX.sym("x", 8), ca.SX.sym("tau", 2), ca.SX.sym("w", 4)
+    p, fr = ca.SX.sym("p", N_P), ca.SX.sym("fric", 10)
+    return ca.Function("rhs", [x, tau, w, p, fr],
+                       [_rhs(casadi_function("plant_rhs"), x, tau, w, p, fr, with_friction)])
+
+
+def _stages(substeps: int, integrator: str) -> tuple[tuple, ca.Function]:
+    """One step of ``integrator`` taken apart at its evaluations of the right-hand side.
+
+    The step's own code (:data:`_STEPS`) runs with a right-hand side that
+    records where it is evaluated and answers with a fresh symbol ``k_j``; so
+    each stage's point is the expression the step computes from ``x``, ``h``
+    and the earlier ``k``, operation for operation.
+
+    Returns
+    -------
+    stages : tuple of casadi.Function
+        ``stage_j(x, Ts, k_0, …, k_{j−1}) -> x_j``: where the step evaluates
+        the right-hand side for the ``j``-th time (``h = Ts / substeps``).
+    update : casadi.Function
+        ``update(x, Ts, k_0, …, k_{n−1}) -> x_next``.
+    """
+    x, Ts = ca.SX.sym("x", 8), ca.SX.sym("Ts")
+    points, ks = [], []
+
+    def f(xs):
+        points.append(xs)
+        ks.append(ca.SX.sym(f"k{len(ks)}", 8))
+        return ks[-1]
+
+    x_next = _STEPS[integrator][0](f, x, Ts / substeps, 1)
+    stages = tuple(ca.Function(f"stage{j}", [x, Ts, *ks[:j]], [xj]) for j, xj in enumerate(points))
+    return stages, ca.Function("update", [x, Ts, *ks], [x_next])
 
 
 def _at_sample_time(step: ca.Function, Ts: float) -> ca.Function:
@@ -220,25 +261,20 @@ def zoh_step(Ts: float, substeps: int | None = None, friction: bool = False,
     return _at_sample_time(_substep_function(substeps, bool(friction), substeps, integrator), Ts)
 
 
-def _sample_function(controller: Controller, substeps: int, with_friction: bool = True,
-                     estimator=None, integrator: str | None = None) -> ca.Function:
-    """``sample(xa, u, P) -> (xa_next, rec)`` for one controller period.
+@dataclass(frozen=True)
+class _SampleStart:
+    """What one sample computes before and beside the integration (MX symbols and expressions)."""
 
-    The sample time is not part of the graph: the law, the rate estimator and
-    the integration read it from ``P`` (the controller's constants end with
-    it), so one graph serves every ``Ts`` of a controller's structure.
+    xa: ca.MX  # the sample's inputs ...
+    u: ca.MX
+    P: ca.MX
+    step_in: dict  # ... the first integration step's inputs, by STEP block ...
+    xa_rest: list  # ... the controller's and the estimator's next states ...
+    rec: ca.MX  # ... and the record (layouts.RECORD)
 
-    The vectors follow :mod:`flexexo.sim.layouts`: ``xa`` is
-    :func:`~flexexo.sim.layouts.augmented`, ``u`` a row of
-    :data:`~flexexo.sim.layouts.INPUT`, ``P`` :func:`~flexexo.sim.layouts.settings`
-    and ``rec`` a row of :data:`~flexexo.sim.layouts.RECORD`, which describes the
-    sample's start. ``integrator`` is a name of :data:`INTEGRATORS`, or None
-    for the default of the case (:data:`DEFAULT_INTEGRATOR`).
-    Beyond ``4 * UNROLL_MAX`` plant evaluations the substeps are a loop over
-    one step Function (``mapaccum``), so the generated code does not grow with
-    ``substeps``.
-    """
-    integrator = _integrator(integrator, with_friction)
+
+def _sample_start(controller: Controller, estimator=None) -> _SampleStart:
+    """The sensors and the law of one sample, up to the torque the plant is integrated under."""
     est = estimator if estimator is not None else Sensor().estimator()
     aug = layouts.augmented(controller.n_state, est.n_state)
     cfg = layouts.settings(len(controller.constants()))
@@ -262,18 +298,93 @@ def _sample_function(controller: Controller, substeps: int, with_friction: bool 
     y = ca.vertcat(meas[0:2], rates[0:2], meas[2:4], rates[2:4])
     tau, xc_next, diag = controller.law(xc, y, r, kc)
     tau_app = ca.fmin(ca.fmax(gain * tau, -tau_max), tau_max)
+    rec = ca.vertcat(x, y, tau, tau_app, diag)  # layouts.RECORD
+    step_in = dict(x=x, tau=tau_app, w=w, plant=p, friction=fric, Ts=Ts)  # layouts.STEP
+    return _SampleStart(xa, u, P, step_in, [xc_next, *zest_next], rec)
 
+
+def _sample_function(controller: Controller, substeps: int, with_friction: bool = True,
+                     estimator=None, integrator: str | None = None) -> ca.Function:
+    """``sample(xa, u, P) -> (xa_next, rec)`` for one controller period.
+
+    The sample time is not part of the graph: the law, the rate estimator and
+    the integration read it from ``P`` (the controller's constants end with
+    it), so one graph serves every ``Ts`` of a controller's structure.
+
+    The vectors follow :mod:`flexexo.sim.layouts`: ``xa`` is
+    :func:`~flexexo.sim.layouts.augmented`, ``u`` a row of
+    :data:`~flexexo.sim.layouts.INPUT`, ``P`` :func:`~flexexo.sim.layouts.settings`
+    and ``rec`` a row of :data:`~flexexo.sim.layouts.RECORD`, which describes the
+    sample's start. ``integrator`` is a name of :data:`INTEGRATORS`, or None
+    for the default of the case (:data:`DEFAULT_INTEGRATOR`).
+    Beyond ``4 * UNROLL_MAX`` plant evaluations the substeps are a loop over
+    one step Function (``mapaccum``), so the generated code does not grow with
+    ``substeps``; :func:`_sample_parts` gives that sample in its parts.
+    """
+    integrator = _integrator(integrator, with_friction)
+    s = _sample_start(controller, estimator)
+    args = [s.step_in[name] for name, _ in layouts.STEP.blocks]
     if _unrolled(substeps, integrator):
-        x_next = _substep_function(substeps, with_friction, substeps,
-                                   integrator)(x, tau_app, w, p, fric, Ts)
+        x_next = _substep_function(substeps, with_friction, substeps, integrator)(*args)
     else:
         step = _substep_function(substeps, with_friction, 1, integrator)
         rep = lambda m: ca.repmat(m, 1, substeps)
-        x_next = step.mapaccum(substeps)(x, rep(tau_app), rep(w), rep(p), rep(fric),
-                                         rep(Ts))[:, -1]
-    xa_next = ca.vertcat(x_next, xc_next, *zest_next)
-    rec = ca.vertcat(x, y, tau, tau_app, diag)  # layouts.RECORD
-    return ca.Function("sample", [xa, u, P], [xa_next, rec], ["xa", "u", "P"], ["xa_next", "rec"])
+        x_next = step.mapaccum(substeps)(args[0], *map(rep, args[1:]))[:, -1]
+    xa_next = ca.vertcat(x_next, *s.xa_rest)
+    return ca.Function("sample", [s.xa, s.u, s.P], [xa_next, s.rec], ["xa", "u", "P"],
+                       ["xa_next", "rec"])
+
+
+@dataclass(frozen=True)
+class SampleParts:
+    """A sample whose integration is a loop, in parts: the law's part and one integrator step.
+
+    ``head`` once, then ``steps`` times the step: for each stage ``j``,
+    ``stages[j]`` gives the point where ``rhs`` is evaluated, and ``update``
+    the step's end, the start of the next step. That is what
+    :func:`_sample_function`'s graph computes, operation for operation (its
+    ``mapaccum`` runs the same step, built by the same code, in the same order),
+    so the parts give its floats. The batch's lane form
+    (:mod:`flexexo.sim.lanes`) runs them so, with the loops over steps and
+    stages written in C: its code grows neither with the steps nor with the
+    stages.
+
+    Parameters
+    ----------
+    head : casadi.Function
+        ``head(xa, u, P) -> (step_in, xa_rest, rec)``: the first step's inputs
+        (:data:`~flexexo.sim.layouts.STEP`), the next controller and estimator
+        states (``xa_next`` after its ``x``) and the record.
+    rhs : casadi.Function
+        ``rhs(x, tau, w, p, fric) -> xdot`` (:func:`_rhs_function`).
+    stages : tuple of casadi.Function
+        ``stage_j(x, Ts, k_0, …, k_{j−1}) -> x_j`` (:func:`_stages`).
+    update : casadi.Function
+        ``update(x, Ts, k_0, …, k_{n−1}) -> x_next``.
+    steps : int
+        Steps per sample.
+    """
+
+    head: ca.Function
+    rhs: ca.Function
+    stages: tuple
+    update: ca.Function
+    steps: int
+
+
+def _sample_parts(controller: Controller, substeps: int, with_friction: bool = True,
+                  estimator=None, integrator: str | None = None) -> SampleParts | None:
+    """:func:`_sample_function`'s sample in its :class:`SampleParts`, or None if its steps
+    are unrolled into one graph (then it has no loop to take apart)."""
+    integrator = _integrator(integrator, with_friction)
+    if _unrolled(substeps, integrator):
+        return None
+    s = _sample_start(controller, estimator)
+    step_in = ca.vertcat(*(s.step_in[name] for name, _ in layouts.STEP.blocks))
+    head = ca.Function("head", [s.xa, s.u, s.P], [step_in, ca.vertcat(*s.xa_rest), s.rec],
+                       ["xa", "u", "P"], ["step_in", "xa_rest", "rec"])
+    stages, update = _stages(substeps, integrator)
+    return SampleParts(head, _rhs_function(with_friction), stages, update, substeps)
 
 
 def integrate_zoh(plant: Params, x0, tau, Ts: float, substeps: int | None = None,
