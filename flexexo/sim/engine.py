@@ -15,7 +15,10 @@ controller period (``sample(xa, u, P) -> (xa_next, rec)``, see
 
 * **Lanes** (a batch, :func:`run_batch`): the same sample rewritten over
   several plants side by side, vectorized (see :mod:`flexexo.sim.lanes`); built
-  the first time a batch asks for it.
+  the first time a batch asks for it. A sample small enough to flatten is
+  rewritten whole; one whose integration is a loop (friction's eighth-order
+  steps) in its parts (:class:`~flexexo.sim.sample_graph.SampleParts`), with
+  the loops over stages and steps in C, so that its code stays small.
 
 The C drivers trust their arguments, so every call is checked first: each
 array against the layout the sample Function was built for (length,
@@ -358,7 +361,8 @@ def _flattened(sample: ca.Function) -> ca.Function:
     computed once; the results are the same floats. A graph larger than
     :data:`_FLATTEN_MAX` once expanded (one that loops over more than
     ``UNROLL_MAX`` substeps, or takes many eighth-order steps) is left as it is:
-    flat, its code grows with the steps and its compile time far faster.
+    flat, its code grows with the steps and its compile time far faster (its
+    batches flatten its parts instead, see :func:`_lanes_driver`).
     """
     try:
         sx = sample.expand()
@@ -381,7 +385,9 @@ def _flattened(sample: ca.Function) -> ca.Function:
 #: Largest expanded graph [instructions] that is flattened before code generation: the
 #: sample with up to 10 classical Runge–Kutta steps (about 10 100 instructions at 5 steps,
 #: 18 700 at 10 with friction) is; 20 steps (32 900) and 9 eighth-order steps with
-#: friction (47 300), whose vectorized build took minutes, are not.
+#: friction (47 300), whose vectorized build took minutes, are not: their single runs
+#: keep the loop over one step, and their batches run their parts on the lanes (the
+#: largest, the law's part, about 1 300 instructions; one step's right-hand side 380).
 _FLATTEN_MAX = 20_000
 
 

@@ -5,10 +5,26 @@ settings (:func:`flexexo.sim.layouts.settings`). Run one after the other, each
 plant pays the full scalar cost of a sample. Here CasADi's C code for one
 sample is rewritten so that every statement runs over :data:`LANES` plants
 held side by side (structure of arrays: element ``i`` of lane ``l`` at
-``i * LANES + l``). Each statement becomes a short loop of fixed length that
-the compiler turns into vector instructions (``-O3 -march=native``). The
-inputs of a batch (reference, noise, disturbances) are the same for every
-plant and are read once.
+``i * LANES + l``). Consecutive statements share a loop over the lanes, of
+fixed length, that the compiler turns into vector instructions (``-O3
+-march=native``), CasADi's variables its scalars (registers); a value that a
+later loop reads is kept between the loops in an array over the lanes. A
+statement that calls libm (other than ``sqrt``, ``fabs``, ``floor``) or
+branches has a loop of its own, lane by lane, so that it does not keep the
+statements around it from vectorizing. (With one loop per statement, as this
+module first wrote them, the frictionless batch's sample took 2.6 times as
+long to compile: 71 s of the compiler's CPU time against 27 s.) The inputs of
+a batch (reference, noise, disturbances) are the same for every plant and are
+read once.
+
+**A sample too large to flatten** (friction's 9 eighth-order steps per sample,
+47 300 instructions expanded: as one C function its vectorized build took
+minutes) runs in its parts (:class:`flexexo.sim.sample_graph.SampleParts`,
+:func:`looped_source`): the law's part, the right-hand side and each stage's
+point are each flattened and rewritten over the lanes, and a short C function
+written here loops over the steps and their stages, so that the code grows
+with neither. The parts are traced from the same step code as the single
+run's, which calls the same step in the same order: the floats are the same.
 
 **The same floats as a single run.** Vector instructions compute additions,
 multiplications, divisions, square roots, ``floor`` and selections lane by
@@ -16,7 +32,10 @@ lane with the same IEEE rounding as scalar ones, and no fused multiply-add is
 formed (``-ffp-contract=off``). The model computes sine and cosine from such
 operations alone (:mod:`flexexo.model.trig`), so a plant run in a batch gives bit
 for bit what it gives alone; the other libm calls (``pow``, ``fmin``,
-``fmax``, ``exp``, ``tanh``, …) stay scalar calls, lane by lane.
+``fmax``, ``exp``, ``tanh``, …) stay scalar calls, lane by lane. So the lanes
+speed up friction runs little: friction's ``exp`` and ``tanh``, four calls at
+each evaluation of the right-hand side, take much of a friction run's time
+and run lane by lane (``benchmarks/bench_friction_batch.py``).
 """
 from __future__ import annotations
 
@@ -83,42 +102,64 @@ def lane_function(source: str, fn: str = "casadi_f0", name: str = "fx_lanes",
     _, _, body = _body(source, fn)
     if re.search(r"\bcasadi_f\d+\(", body):
         raise ValueError("internal: expected the code of one flattened Function")
-    decls, groups, ins, outs = [], [[]], set(), set()
+    # Each statement as (C, variables read, variable written), in groups: one loop each.
+    groups, ins, outs = [[]], set(), set()
     for line in body.strip("\n").split("\n"):
         s = line.strip()
-        if s.startswith("casadi_real "):
-            names = [n.strip() for n in s[len("casadi_real "):-1].split(",")]
-            decls.append("  casadi_real " + ", ".join(f"{n}[FX_LANES]" for n in names) + ";")
+        if s.startswith("casadi_real "):  # CasADi's scalars: declared again per loop below
             continue
         m = re.fullmatch(r"(a\d+)=arg\[(\d+)\]\? arg\[\2\]\[(\d+)\] : 0;", s)
         if m:
             a, j, i = m.groups()
             ins.add(int(j))
-            groups[-1].append(f"{a}[l]=in{j}[{i if int(j) in shared else f'{i}*FX_LANES+l'}];")
+            at = i if int(j) in shared else f"{i}*FX_LANES+l"
+            groups[-1].append((f"{a}=in{j}[{at}];", (), a))
             continue
         m = re.fullmatch(r"if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=(a\d+);", s)
         if m:
             j, i, a = m.groups()
             outs.add(int(j))
-            groups[-1].append(f"out{j}[{i}*FX_LANES+l]={a}[l];")
+            groups[-1].append((f"out{j}[{i}*FX_LANES+l]={a};", (a,), None))
             continue
         m = re.fullmatch(r"(a\d+)=([^;]*);", s)
         if m and "[" not in m.group(2) and "arg" not in m.group(2):
             a, rhs = m.groups()
-            stmt = f"{a}[l]={_VAR.sub(lambda v: f'a{v.group(1)}[l]', rhs)};"
+            stmt = (s, tuple(f"a{v}" for v in _VAR.findall(rhs)), a)
             if set(_CALL.findall(rhs)) <= _VECTOR_CALLS and not _BRANCH.search(rhs):
                 groups[-1].append(stmt)
             else:  # a scalar call or a branch, lane by lane: alone in its loop, so that
                 groups += [[stmt], []]  # the statements around it vectorize
             continue
         raise ValueError(f"internal: no lane form for the statement {s!r}")
+    # Within a loop the variables are scalars (registers); a value that a later loop reads
+    # is kept for it in an array over the lanes, aK_[l]. Liveness, from the last loop back.
+    groups = [g for g in groups if g]
+    plans, live = [], set()
+    for g in reversed(groups):
+        loads, written = set(), set()
+        for _, reads, write in g:
+            loads |= set(reads) - written
+            if write:
+                written.add(write)
+        plans.append((loads, written, written & live))
+        live = loads | (live - written)
+    plans.reverse()
+    key = lambda v: int(v[1:])  # noqa: E731 -- a0, a1, ... in order
+    kept = sorted(set().union(*(p[2] for p in plans)) if plans else set(), key=key)
+    decls = [f"  casadi_real {', '.join(f'{v}_[FX_LANES]' for v in kept)};"] if kept else []
     # The drivers never pass overlapping inputs and outputs (see BATCH_DRIVER, LOOPED_C).
     ptrs = [f"  const casadi_real* in{j} = arg[{j}];" for j in sorted(ins)] \
         + [f"  casadi_real* out{j} = res[{j}];" for j in sorted(outs)]
-    # ivdep: the compiler cannot see that the pointers never overlap, and would otherwise
-    # check each pair at run time, or give up vectorizing a loop that reads many of them.
-    loops = ["#pragma GCC ivdep\n  for (l=0;l<FX_LANES;++l) {\n"
-             + "\n".join(f"    {t}" for t in g) + "\n  }" for g in groups if g]
+    loops = []
+    for g, (loads, written, store) in zip(groups, plans):
+        scalars = sorted(loads | written, key=key)
+        lines = ([f"casadi_real {', '.join(scalars)};"] if scalars else []) \
+            + [f"{v}={v}_[l];" for v in sorted(loads, key=key)] + [c for c, _, _ in g] \
+            + [f"{v}_[l]={v};" for v in sorted(store, key=key)]
+        # ivdep: the compiler cannot see that the pointers never overlap, and would otherwise
+        # check each pair at run time, or give up vectorizing a loop that reads many of them.
+        loops.append("#pragma GCC ivdep\n  for (l=0;l<FX_LANES;++l) {\n"
+                     + "\n".join(f"    {t}" for t in lines) + "\n  }")
     return (f"\nstatic void {name}(const casadi_real** arg, casadi_real** res) {{\n  int l;\n"
             + "\n".join(decls + ptrs + loops) + "\n}\n")
 

@@ -56,8 +56,9 @@ INTEGRATORS = ("rk4", "rk8")
 #: under half a compiled run's time (``benchmarks/bench_friction.py``). The 80
 #: classical steps were the default with friction until the revision told in
 #: the assumptions chapter; ``integrator="rk4"`` still runs them. The
-#: eighth-order graph is too large to be flattened (:mod:`flexexo.sim.engine`), so
-#: friction batches run plant by plant, as they did with the 80 steps.
+#: eighth-order graph is too large to be flattened (:mod:`flexexo.sim.engine`):
+#: single runs loop over one step, and batches run the sample in its parts
+#: (:class:`SampleParts`) on the vector lanes.
 DEFAULT_INTEGRATOR = {"smooth": "rk4", "friction": "rk8"}
 
 #: Steps per sample when ``substeps`` is not given, by integrator, without and
