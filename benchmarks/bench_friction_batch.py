@@ -7,7 +7,7 @@ plants whose masses and springs differ by up to 2 % (seeded). With friction
 and Verner's eighth-order steps per sample. All in this process and its thread
 (``workers=1``), interleaved, best of the repeats, each timed by the thread's
 CPU time (``time.thread_time``), which other processes' load on the machine
-does not lengthen as it does the wall clock's:
+lengthens less than the wall clock's:
 
 * the friction batch: ``simulate_batch`` of the 64 plants, on the lanes
   (:func:`flexexo.sim.lanes.looped_source`: the sample in its parts, looped over
@@ -29,26 +29,35 @@ The target (exit 1 when missed, full run only): the friction batch at least
 :data:`TARGET_RATIO` times faster per run than the plants one at a time.
 
 What was measured (on a 2-core AMD EPYC with AVX2, no AVX-512, shared with
-other work, so every number moved by tens of percent between runs): the friction
-batch ran 1.3 to 1.6 times faster per run than the plants one at a time; the
-frictionless batch 1.5 to 1.7 times. The target is missed, and the lanes cannot
-reach it while the single runs' floats stay as they are: friction's smoothed sign
-and Stribeck term call libm's ``tanh`` and ``exp`` for each motor at each of the
-99 evaluations of the right-hand side per sample, and a call of libm's runs on
-one lane at a time (a vector ``exp`` or ``tanh`` gives other last bits than the
-scalar one, so a batch would no longer equal its single runs). Profiled (perf),
-those calls (``__expm1_fma`` under ``tanh``, ``__ieee754_exp_fma``) took about a
-third of a single friction run's compiled time, and more than half of the
-batch's once the arithmetic around them ran four lanes to an instruction; the
-per-run part that stays (libm) bounds the ratio at about three whatever the
-lanes do with the rest. Reaching 10x needs ``exp`` and ``tanh`` computed from
-operations that vectorize, as :mod:`flexexo.model.trig` does for sine and
-cosine, which changes the last bits of every friction run (single runs
-included) and so the recorded friction data. The first build of the friction
-lane driver took 5 to 9 s (the compiler; its rewriting runs each part's
-statements in a few loops over the lanes, which the compiler vectorizes whole),
-against several minutes for the sample flattened whole; the frictionless lane
-driver's took about the same. No C reference of the friction loop is timed: the
+other work at a load of 4 to 9): the friction batch took 23.0 ms of CPU time
+per run against 41.9 ms one at a time, 1.82 times faster (1.6 to 1.8 over
+runs of the benchmark); without friction 3.8 ms against 5.7 ms, 1.5 times.
+The target is missed, for two reasons that this structure does not remove:
+
+* friction's smoothed sign and Stribeck term call libm's ``tanh`` and ``exp``
+  for each motor at each of the 99 evaluations of the right-hand side per
+  sample, and a libm call runs one lane at a time (a vector ``exp`` or
+  ``tanh`` gives other last bits than the scalar one, so a batch would no
+  longer equal its single runs). Profiled (perf), those calls
+  (``__expm1_fma`` under ``tanh``, ``__ieee754_exp_fma``) took about a third
+  of a single friction run's compiled time and more than half of the batch's;
+* the lanes themselves gain about two on this machine (four doubles per
+  vector instruction): the compiled loops alone, without Python, ran 2.3
+  times faster per run in the batch, and the frictionless batch gains 1.5.
+
+With ``exp`` and ``tanh`` replaced, for a measurement only, by a polynomial
+from operations that vectorize (other floats than libm's), the friction batch
+ran 3.1 to 3.9 times faster per run than its plants one at a time: computing
+them so, as :mod:`flexexo.model.trig` does for sine and cosine, would move
+every friction run's last bits (single runs included, so the recorded friction
+data) and still not reach 10 here.
+
+The first build in a new process with an empty cache (wall clock, at that
+load): the friction lane driver 8.8 s after 5.5 s for the scalar loop of the
+single runs (the compiler's own CPU time for the lane driver's C about
+2.4 s); the frictionless lane driver 92 s (27 s of the compiler's CPU time;
+71 s before its statements shared loops). The friction sample flattened whole
+had taken minutes. No C reference of the friction loop is timed: the
 hand-written loop of ``c_reference/`` has no friction and classical steps only.
 
 Run: ``python benchmarks/bench_friction_batch.py [--quick]``. Exit status: 0
