@@ -215,7 +215,7 @@ class Horizon:
 
         Built on first use (and kept in the compiled-code cache); None when
         this horizon is not compiled, its sample graph has no lane form (too
-        large to flatten, and not given in :attr:`parts`), or the vectorized
+        large to flatten, and without ``parts``), or the vectorized
         library cannot be built here (the batch then runs its plants one
         after the other, with the same results).
         """
@@ -453,7 +453,7 @@ def horizon_for(sample: ca.Function, compile: bool, parts=None) -> Horizon:
         the VM; the cache warns once per process, see the README).
     parts : callable, optional
         ``parts() ->`` :class:`~flexexo.sim.sample_graph.SampleParts` or None, for
-        the batch's lane form of a sample too large to flatten (:attr:`Horizon.parts`).
+        the batch's lane form of a sample too large to flatten (the horizon's ``parts``).
 
     Returns
     -------
