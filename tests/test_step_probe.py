@@ -62,6 +62,10 @@ def test_the_words_and_the_table_come_from_the_runs(probe):
     table = sp.probe_markdown(probe).splitlines()
     assert table[0] == "| law | step | 10 ms | 1 ms | implicit laws, 10 ms | faster surface, 10 ms |"
     assert table[2].startswith("| STSMC | 20° | ✘ lost at ") and len(table) == 4
+    off = [sp.StepRun("STSMC", 20.0, 0.001, "explicit", "ok", 5.0, 1.5)]
+    assert sp.probe_markdown(off, band=0.05).splitlines()[2] == "| STSMC | 20° | ◐ 1.5° |"
+    assert sp.probe_markdown(off, band=0.1).splitlines()[2] == "| STSMC | 20° | ✔ 1.5° |"
+    assert "end outside the tracking band (5 % of the step)" in sp.probe_summary(off, BASE)
 
 
 @pytest.mark.parametrize("kw, name", [({"steps": (0.0,)}, "steps"),

@@ -468,7 +468,8 @@ class CasePage:
 
         base = self._step_probe_rung()
         rows = step_probe.step_probe(base)
-        _show(step_probe.probe_markdown(rows) + "\n\n" + step_probe.probe_summary(rows, base))
+        _show(step_probe.probe_markdown(rows, base.track_band) + "\n\n"
+              + step_probe.probe_summary(rows, base))
 
     def step_probe_figure(self, name: str = STEP_PROBE_FIGURE) -> None:
         """Case 1: glue (and display) :func:`~flexexo.reproduction.step_probe.plot_sliding`

@@ -159,25 +159,29 @@ def probe_summary(rows, a: Assumptions) -> str:
         parts.append(f"with the {v} at the case's step and sample time " + (
             f"{' and '.join(lost)} lose it" if lost else "both keep it"))
     text = "; ".join(parts) + "."
-    slow = [r for r in rows if r.status == "ok" and r.final_error_deg > 0.05 * r.step_deg]
+    slow = [r for r in rows if r.status == "ok" and r.final_error_deg > a.track_band * r.step_deg]
     if slow:
         text += (" Of the runs that keep the arm, " + ", ".join(
             f"{r.controller} ({r.step_deg:g}°, {_ms(r.Ts)}, {r.variant})" for r in slow)
-            + " still end more than 5 % of the step away from it.")
+            + f" end outside the tracking band ({100 * a.track_band:g} % of the step).")
     return text
 
 
-def probe_markdown(rows) -> str:
+def probe_markdown(rows, band: float = 0.05) -> str:
     """The probe as a Markdown table: a row per law and step, a column per sample time and variant.
 
     Parameters
     ----------
     rows : list of StepRun
+    band : float
+        The tracking band, a fraction of the step (the rung's ``track_band``).
 
     Returns
     -------
     str
-        Each cell ``✔ 0.0004°`` (finished, and its final ``|e2|``) or ``✘ lost at 1.98 s``.
+        Each cell ``✔ 0.0004°`` (finished within ``band`` of the step, and its final
+        ``|e2|``), ``◐ 5.4°`` (finished, the arm kept, but outside the band) or
+        ``✘ lost at 1.98 s``.
     """
     times = sorted({r.Ts for r in rows if r.variant == "explicit"}, reverse=True)
     others = [v for v in VARIANTS if v != "explicit" and any(r.variant == v for r in rows)]
@@ -190,9 +194,9 @@ def probe_markdown(rows) -> str:
         if not sel:
             return "–"
         r = sel[0]
-        if r.status == "ok":
-            return f"✔ {r.final_error_deg:.2g}°"
-        return f"✘ {r.status} at {r.t_stop:.2f} s"
+        if r.status != "ok":
+            return f"✘ {r.status} at {r.t_stop:.2f} s"
+        return ("✔" if r.final_error_deg <= band * r.step_deg else "◐") + f" {r.final_error_deg:.2g}°"
 
     for name in SLIDING_MODE:
         for h in sorted({r.step_deg for r in rows}, reverse=True):
