@@ -260,6 +260,7 @@ def check(html_dir: str, executed_dir=None, claim_ids=None, symbols=None) -> lis
             continue
         problems += _output_problems(rel, parse_page(page))
         problems += number_problems(rel, text)
+        problems += link_text_problems(rel, text)
         problems += _figure_problems(root, executed_dir, page)
         doc = _docname(root, page)
         text = page_text(page)
@@ -286,6 +287,18 @@ def number_problems(rel, html_text: str) -> list[str]:
             problems.append(f"{rel}: numbers its own figure or table {shown!r}, which can be taken "
                             f"for the paper's (expected 'Figure B4' or 'Table B1')")
     return problems
+
+
+_REF_TEXT = re.compile(r'<span class="std std-ref">(.*?)</span>', re.S)
+
+
+def link_text_problems(rel, html_text: str) -> list[str]:
+    """Cross-references whose text shows raw TeX: a link takes a section's title as plain
+    text, so math in a referenced title shows as its source ("What \\phi is")."""
+    return [f"{rel}: a link reads “{shown}”: the title it refers to has math; write it in "
+            f"plain characters (φ, not $\\phi$)"
+            for shown in (html.unescape(re.sub(r"<[^>]+>", "", m.group(1)))
+                          for m in _REF_TEXT.finditer(html_text)) if "\\" in shown]
 
 
 def _first_line(text: str, pattern=None) -> str:

@@ -232,3 +232,28 @@ def test_an_interactive_run_writes_nothing_under_the_chapters_folder(reproductio
                     for o in c.get("outputs", []))
     target = re.search(r"\{download\}`case1\.zip <([^>]+)>`", shown).group(1)
     assert target.startswith("/") and (book / target.lstrip("/")).resolve() == bundle.resolve()
+
+
+def test_a_legend_explains_what_its_table_shows_and_only_that():
+    from flexexo.reproduction.tables import legend
+
+    full = legend()
+    for mark in ("✔ reproduced", "◐ partly", "? inconclusive", "✘ not reproduced",
+                 "⊘ not testable", "↑ an abstract row", "k/n:", "† a verdict moved",
+                 "a greyed column"):
+        assert mark in full, mark
+    some = legend("| claim | A |\n|---|---|\n| x | ✔ |\n| y | ✘ |")
+    assert "✔ reproduced" in some and "✘ not reproduced" in some
+    for mark in ("◐", "?", "⊘", "↑", "k/n", "†", "greyed"):
+        assert mark not in some.split(". The rules")[0], mark
+    assert "k/n" in legend("<td>✔&nbsp;<small>3/5</small></td>")
+    assert "greyed" in legend('<th style="opacity:0.6">R2</th>')
+
+
+def test_a_premise_that_fails_reads_as_a_sentence(reproduction):
+    """The flat-top claim's premise fails on the base; its reason names the premise in
+    brackets instead of running its clause into "does not hold"."""
+    _, matrix, numbers = reproduction
+    (row,) = [r for r in claim_rows(matrix, numbers, "4") if "flat top" in r.claim]
+    assert row.why.startswith("its premise does not hold (the platform shows a flat top")
+    assert not row.why.endswith("does not hold")

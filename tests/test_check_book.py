@@ -600,3 +600,11 @@ def test_a_glued_number_contradicted_by_a_printed_one_fails(tmp_path, cb):
     html = make_book(tmp_path / "ok", {"notebooks/a.html": page(out.format("0.31") + f"<p>{pasted('0.31')}</p>")},
                      {"notebooks/a": nb})
     assert cb.check(str(html), claim_ids=IDS, symbols=SYMBOLS) == []
+
+
+def test_a_link_showing_raw_tex_fails(cb):
+    page = ('<p>see <a href="x.html#phi"><span class="std std-ref">What \\phi is: the residual'
+            '</span></a> and <a><span class="std std-ref">What φ is</span></a></p>')
+    (problem,) = cb.link_text_problems(Path("p.html"), page)
+    assert "What \\phi is" in problem and "plain characters" in problem
+    assert not cb.link_text_problems(Path("p.html"), page.replace("\\phi", "φ"))

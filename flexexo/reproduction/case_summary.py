@@ -334,7 +334,7 @@ def _why(spec, verdict, seeds) -> tuple:
         return "not measured", "the paper defines no measure, and its figures are not available"
     if rule == "premise":
         if not detail:
-            return "not measured", f"{spec.premise_text} does not hold"
+            return "not measured", f"its premise does not hold ({spec.premise_text})"
         return "not measured", _merged(detail) + ", so there is nothing to test"
     if rule == "subject":
         return f"{detail.run} {detail.status} at {detail.when()}", detail.text()

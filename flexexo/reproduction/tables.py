@@ -270,8 +270,15 @@ def criteria_table() -> str:
 
 
 
-def legend() -> str:
-    """Markdown: what each symbol of the verdict tables means.
+def legend(table: str | None = None) -> str:
+    """Markdown: what each symbol of a verdict table means.
+
+    Parameters
+    ----------
+    table : str, optional
+        The table the legend stands under (its Markdown or HTML): the legend then explains
+        only the symbols it shows (each verdict's, ↑, k/n, †, a greyed column). By default
+        every symbol.
 
     Returns
     -------
@@ -279,15 +286,24 @@ def legend() -> str:
         One line, with MyST ``{ref}`` links to the labels ``revised-verdicts``
         and ``verdict-rules`` and ``{term}`` links to the glossary.
     """
-    return ("Legend: " + "; ".join(f"{_NICE[v]}" for v in _NICE if v != "see row")
-            + "; ↑ an abstract row, showing the verdict of the case row it rests on; "
-              "k/n: the seeds that, judged alone, give the cell's verdict; † a verdict moved by "
-              "a revision after results were seen, or that depends on a choice so moved "
-              "({ref}`revised-verdicts`); a greyed column fails the plausibility check and is "
-              "not counted. The rules are in {ref}`verdict-rules`; the words "
-              "{term}`scenario`, {term}`rung`, {term}`reading`, {term}`lost`, {term}`plausible`, "
-              "{term}`inconclusive`, {term}`not testable`, {term}`holds up to` and "
-              "{term}`first baseline (superseded)` are defined in the glossary.")
+    def shown(mark: str) -> bool:
+        return table is None or mark in table
+
+    verdicts = [v for v in _NICE if v != "see row" and shown(_NICE[v].split(" ", 1)[0])]
+    parts = [f"{_NICE[v]}" for v in verdicts]
+    if shown("↑"):
+        parts.append("↑ an abstract row, showing the verdict of the case row it rests on")
+    if table is None or "<small>" in table:
+        parts.append("k/n: the seeds that, judged alone, give the cell's verdict")
+    if shown("†"):
+        parts.append("† a verdict moved by a revision after results were seen, or that "
+                     "depends on a choice so moved ({ref}`revised-verdicts`)")
+    if table is None or "opacity" in table:
+        parts.append("a greyed column fails the plausibility check and is not counted")
+    return ("Legend: " + "; ".join(parts) + ". The rules are in {ref}`verdict-rules`; the "
+            "words {term}`scenario`, {term}`rung`, {term}`reading`, {term}`lost`, "
+            "{term}`plausible`, {term}`inconclusive`, {term}`not testable`, {term}`holds up to` "
+            "and {term}`first baseline (superseded)` are defined in the glossary.")
 
 
 def _column_head(matrix, s, short, esc) -> str:
