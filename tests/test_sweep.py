@@ -9,6 +9,7 @@ and the same study on a Dask cluster.
 """
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
@@ -301,3 +302,30 @@ def test_the_example_spec_in_the_repository_is_valid():
     spec = load_spec(Path(__file__).resolve().parents[1] / "examples" / "sweep-payload.toml")
     assert (spec.name, spec.rung, spec.case, spec.size) == ("payload", "designed", "case4", 88)
     assert [a.name for a in spec.axes] == ["plant.m2", "controller.k1"]
+
+
+def test_a_rung_with_tuned_gains_or_a_surface_pole_sweeps_its_own_controllers(monkeypatch):
+    """A rung's ``Assumptions.gains`` and ``surface_pole`` reach the sweep's controllers: the
+    controllers of a row are those the rung builds (on the row's model, with the row's
+    settings), not Table 2's."""
+    from flexexo.studies.sweep import grid
+
+    base = scenario("designed")
+    gains = (("stsmc", "k1", 123.0), ("istsmc", "k2", 4567.0), ("istsmc", "lam", -0.1),
+             ("pid", "kp", (1.5, 2.5)))
+    a = base.assumptions.replace(gains=gains, surface_pole=7.0)
+    tuned = dataclasses.replace(base, assumptions=a)
+    monkeypatch.setattr(grid, "scenario", lambda key: tuned)
+    spec = spec_from_dict({"study": {"name": "gains", "case": "case4", "T": T},
+                           "axis": [{"name": "model.m2", "values": [1.2]}]})
+    plan = grid.Plan(spec)
+    model = a.model().replace(m2=1.2)
+    for name, want in (("pid", a.pid()), ("stsmc", a.stsmc(model=model)),
+                       ("istsmc", a.istsmc(model=model))):
+        got = plan.controller(name, (1.2,))
+        assert np.array_equal(got.constants(), want.constants()), name
+    ist = plan.controller("istsmc", (1.2,))
+    assert (ist.k2, ist.lam, ist.model.m2) == (4567.0, -0.1, 1.2)
+    assert np.allclose(ist.c, (343.0, 147.0, 21.0))
+    assert plan.controller("stsmc", (1.2,)).k1 == 123.0
+    assert plan.controller("pid", (1.2,)).kp.tolist() == [1.5, 2.5]

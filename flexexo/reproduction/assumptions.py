@@ -279,20 +279,27 @@ class Assumptions:
         """
         return self._tuned(PID.paper(Ts=self.Ts, units=self.pid_units), "pid")
 
-    def stsmc(self) -> STSMC:
+    def stsmc(self, model: Params | None = None) -> STSMC:
         """Table 2's STSMC under these assumptions.
+
+        Parameters
+        ----------
+        model : Params, optional
+            The controller's nominal model; :meth:`model` by default (a study that varies
+            the model passes its own).
 
         Returns
         -------
         STSMC
-            :meth:`flexexo.control.supertwisting.STSMC.paper` on :meth:`model`, with
+            :meth:`flexexo.control.supertwisting.STSMC.paper` on ``model``, with
             sample time ``Ts`` [s], the ``surface`` reading of the surface
             gains (or ``surface_pole``'s) and ``discretization``, then the gains of ``gains``.
         """
-        return self._tuned(self._pole(STSMC.paper(self.model(), Ts=self.Ts, surface=self.surface,
+        model = self.model() if model is None else model
+        return self._tuned(self._pole(STSMC.paper(model, Ts=self.Ts, surface=self.surface,
                                                   discretization=self.discretization)), "stsmc")
 
-    def istsmc(self, lam: float | None = None) -> ISTSMC:
+    def istsmc(self, lam: float | None = None, model: Params | None = None) -> ISTSMC:
         """Table 2's ISTSMC under these assumptions.
 
         Parameters
@@ -300,15 +307,18 @@ class Assumptions:
         lam : float, optional
             λ in [−1/2, 0); if None, that of ``gains`` or else Table 2's −0.3
             (Case 3 varies it).
+        model : Params, optional
+            The controller's nominal model; :meth:`model` by default.
 
         Returns
         -------
         ISTSMC
-            :meth:`flexexo.control.supertwisting.ISTSMC.paper` on :meth:`model`, with
+            :meth:`flexexo.control.supertwisting.ISTSMC.paper` on ``model``, with
             sample time ``Ts`` [s], the ``surface`` reading of the surface
             gains (or ``surface_pole``'s) and ``discretization``, then the gains of ``gains``.
         """
-        return self._tuned(self._pole(ISTSMC.paper(self.model(), Ts=self.Ts, lam=lam,
+        model = self.model() if model is None else model
+        return self._tuned(self._pole(ISTSMC.paper(model, Ts=self.Ts, lam=lam,
                                                    surface=self.surface,
                                                    discretization=self.discretization)),
                            "istsmc", lam)

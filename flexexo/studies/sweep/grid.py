@@ -11,9 +11,10 @@ How a row is built, from the rung's :class:`~flexexo.reproduction.assumptions.As
 * plant: ``a.plant()`` with the ``plant.*`` axes' values;
 * controllers' model: ``a.model()`` with the ``model.*`` axes' values and those of the
   ``plant.*`` axes that say ``model_follows = true``;
-* controller: its ``.paper`` factory on that model (``Ts``, ``surface`` and
-  ``discretization`` of the rung; PID's gains in the rung's ``pid_units``), then
-  ``.replace`` with the ``controller.*`` axes' values;
+* controller: as the rung builds it on that model (``Assumptions.stsmc(model=…)``, …:
+  ``Ts``, ``surface`` or ``surface_pole`` and ``discretization`` of the rung, PID's gains
+  in the rung's ``pid_units``, then the rung's ``gains``), then ``.replace`` with the
+  ``controller.*`` axes' values;
 * sensor: ``a.sensor`` with the ``sensor.*`` values, seeded with the row's seed; friction:
   ``a.friction`` (or ``Friction()``) with the ``friction.*`` values; ``tau_max`` and
   ``integrator`` of the rung;

@@ -53,7 +53,8 @@ for Case 1), and Case 2 its actuator fault (the ``"gain"`` reading only).
 ``controller.X``
     A setting of every listed controller holding a real number (``k1``, ``k2``, ``lam``,
     ``Ts``; PID's ``Tf``, ``tau_max``), applied with ``.replace`` to the controller that the
-    ``.paper`` factory built on the rung's (or the axes') model. A setting that one of the
+    rung builds on its (or the axes') model (``Assumptions.stsmc(model=…)``: the rung's
+    surface or ``surface_pole`` and its ``gains`` included). A setting that one of the
     listed controllers lacks is refused.
 ``sensor.counts_per_rev``, ``sensor.noise_std``
     The rung's sensor with this field replaced (a count for all four encoders; [rad]).
@@ -377,13 +378,9 @@ def _fields(obj) -> list:
 
 
 def _controllers(a, model) -> dict:
-    """The rung's controllers built by their ``.paper`` factories on ``model``."""
-    from flexexo.control import ISTSMC, STSMC
-
-    return {"pid": a.pid(),
-            "stsmc": STSMC.paper(model, Ts=a.Ts, surface=a.surface, discretization=a.discretization),
-            "istsmc": ISTSMC.paper(model, Ts=a.Ts, surface=a.surface,
-                                   discretization=a.discretization)}
+    """The rung's controllers on ``model``, as the rung builds them: its surface (or
+    ``surface_pole``), sample time and discretization, then its ``gains``."""
+    return {"pid": a.pid(), "stsmc": a.stsmc(model=model), "istsmc": a.istsmc(model=model)}
 
 
 def _check_values(axis: Axis, path: str, spec_controllers, a) -> None:
