@@ -12,6 +12,10 @@ was tuned the same way. The procedure, stated before any result:
   over a stated range around Table 2's, the surface's triple pole and ISTSMC's λ
   included; the mean tracking error plus a stated weight on the torque's variation, lost
   runs penalized above any finished run;
+* **the platform's limits**, if the spec asks for them (the second procedure, "tuned
+  within the platform's limits"): the drive's torque limit in the plant
+  (``[tuning] torque_limit``), and runs beyond the plausibility check's limits costed
+  above every run within them (``[cost] limit_penalty``);
 * **the optimizer** (:func:`tune`, :data:`OPTIMIZER`): scipy's ``differential_evolution``
   (best1bin, dithered mutation (0.5, 1), recombination 0.7, no polishing, no early stop)
   on the unit cube of each space, with the same population and the same number of
@@ -40,11 +44,12 @@ from flexexo.reproduction.scenarios import scenario
 from flexexo.sim import engine, layouts
 from flexexo.sim.closed_loop import ClosedLoop, rest_state
 from flexexo.studies.sweep.grid import case_inputs
-from flexexo.studies.tuning.space import (AT_BOUND, COST_CAP, LOST_BASE, LOST_SLOPE, SPACES,
+from flexexo.studies.tuning.space import (AT_BOUND, COST_CAP, LIMIT_BASE, LIMIT_SLOPE, LIMITS,
+                                          LOST_BASE, LOST_SLOPE, SPACES, limit_excess,
                                           run_cost, settings_of)
 from flexexo.studies.tuning.spec import TuningSpec, load_tuning_spec, tuning_spec_from_dict
 
-__all__ = ["Evaluator", "tune", "run_tuning", "Tuning", "load_tuning", "OPTIMIZER", "FORMAT",
+__all__ = ["tuning_assumptions", "Evaluator", "tune", "run_tuning", "Tuning", "load_tuning", "OPTIMIZER", "FORMAT",
            "WRITER", "main"]
 
 #: Version of the layout of ``tuning.json`` and ``history.parquet``.
@@ -84,14 +89,33 @@ class _Case:
     U: np.ndarray
 
 
+def tuning_assumptions(spec: TuningSpec):
+    """The assumptions a spec tunes under: its rung's, with its torque limit if it sets one.
+
+    Parameters
+    ----------
+    spec : TuningSpec
+
+    Returns
+    -------
+    Assumptions
+        ``scenario(spec.rung).assumptions``, with ``tau_max = spec.torque_limit`` [N·m]
+        when that is not None.
+    """
+    a = scenario(spec.rung).assumptions
+    return a if spec.torque_limit is None else a.replace(tau_max=float(spec.torque_limit))
+
+
 class Evaluator:
     """The cost of candidate gains of one controller on a spec's rung and tuning cases.
 
     The loop of each case is built once around the rung's plant, sensor, friction, torque
-    limit and the case's faults; a candidate is the same loop with the controller that the
-    rung's :class:`~flexexo.reproduction.assumptions.Assumptions` build with its gains
-    (:func:`~flexexo.studies.tuning.space.settings_of`). Candidates run side by side on the batch engine's lanes, each
-    giving what :func:`~flexexo.sim.simulation.simulate` gives it alone, bit for bit.
+    limit (the spec's ``torque_limit`` if it sets one) and the case's faults; a candidate is
+    the same loop with the controller that the rung's
+    :class:`~flexexo.reproduction.assumptions.Assumptions` build with its gains
+    (:func:`~flexexo.studies.tuning.space.settings_of`). Candidates run side by side on the
+    batch engine's lanes, each giving what :func:`~flexexo.sim.simulation.simulate` gives it
+    alone, bit for bit.
 
     Parameters
     ----------
@@ -104,7 +128,7 @@ class Evaluator:
     def __init__(self, spec: TuningSpec, controller: str, compile: bool = True):
         self.spec, self.name, self.compile = spec, controller, compile
         self.space = SPACES[controller]
-        self.a = scenario(spec.rung).assumptions
+        self.a = tuning_assumptions(spec)
         base = self.controller(None)
         self.cases = []
         for case in spec.cases:
@@ -189,18 +213,27 @@ class Evaluator:
         Returns
         -------
         numpy.ndarray, shape (len(controllers),)
-            The mean over the cases of :func:`~flexexo.studies.tuning.space.run_cost` if every case finished, else
+            The mean over the cases of :func:`~flexexo.studies.tuning.space.run_cost` if every
+            case finished (within the platform's limits, under ``limit_penalty``); else
             ``LOST_BASE + LOST_SLOPE·(1 − S)`` with ``S`` the mean part of the horizons
-            survived.
+            survived, if a case was lost; else (every case finished, some beyond the
+            limits) ``LIMIT_BASE + LIMIT_SLOPE·min(1, X)`` with ``X`` the largest
+            :func:`~flexexo.studies.tuning.space.limit_excess` over the cases.
         """
-        per = [[run_cost(r, c.T, self.spec.torque_weight) for r in runs]
-               for c, runs in zip(self.cases, self.results(controllers))]
+        runs = self.results(controllers)
+        per = [[run_cost(r, c.T, self.spec.torque_weight) for r in rs]
+               for c, rs in zip(self.cases, runs)]
         out = []
         for k in range(len(controllers)):
             costs, survived = zip(*(p[k] for p in per))
             finished = all(x <= COST_CAP for x in costs)  # a lost case costs more than the cap
-            out.append(float(np.mean(costs)) if finished
-                       else LOST_BASE + LOST_SLOPE * (1.0 - float(np.mean(survived))))
+            if not finished:
+                out.append(LOST_BASE + LOST_SLOPE * (1.0 - float(np.mean(survived))))
+                continue
+            excess = (max(limit_excess(rs[k]) for rs in runs) if self.spec.limit_penalty
+                      else 0.0)
+            out.append(float(np.mean(costs)) if excess == 0.0
+                       else LIMIT_BASE + LIMIT_SLOPE * min(1.0, excess))
         return np.array(out)
 
     def __call__(self, units) -> np.ndarray:
@@ -305,7 +338,14 @@ def _record(spec: TuningSpec, runs: list, table2: dict, seconds: float, workers:
                                "[N·m/s]; lost or diverged in a case: lost_base + "
                                "lost_slope·(1 − mean part of the horizons survived)",
                  "torque_weight": spec.torque_weight, "cap": COST_CAP, "lost_base": LOST_BASE,
-                 "lost_slope": LOST_SLOPE, "at_bound": AT_BOUND},
+                 "lost_slope": LOST_SLOPE, "at_bound": AT_BOUND,
+                 **({"limits": {"definition": "every case finished, some beyond a limit of the "
+                                              "plausibility check: limit_base + limit_slope·"
+                                              "min(1, X), X = max over the cases and limits of "
+                                              "peak/limit − 1",
+                                "limit_base": LIMIT_BASE, "limit_slope": LIMIT_SLOPE,
+                                "limits": [list(x) for x in LIMITS]}}
+                    if spec.limit_penalty else {})},
         "spaces": {c: [dataclasses.asdict(g) for g in SPACES[c]] for c in spec.controllers},
         "budget": {"evaluations_per_seed": spec.evaluations, "population": spec.population,
                    "generations": spec.generations, "seeds": list(spec.seeds),

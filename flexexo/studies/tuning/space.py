@@ -11,7 +11,16 @@ Part of the procedure of :mod:`flexexo.studies.tuning`, stated before any result
   the whole run [deg], plus :data:`TORQUE_WEIGHT` times the total variation of both
   commanded torques per second [N·m/s], clipped at :data:`COST_CAP`; a lost or diverged
   run costs :data:`LOST_BASE` plus up to :data:`LOST_SLOPE` for the part of the horizon it
-  did not survive, more than any finished run.
+  did not survive, more than any finished run;
+* **the platform's limits**, for a spec that asks for them (``[cost] limit_penalty``): a
+  finished run that exceeds any limit of the plausibility check
+  (:func:`flexexo.reproduction.plausibility.plausibility`: commanded torque
+  :data:`~flexexo.reproduction.assumptions.TORQUE_LIMIT`, motor speed
+  :data:`~flexexo.reproduction.plausibility.SPEED_LIMIT`, spring wind-up
+  :data:`~flexexo.reproduction.plausibility.WINDUP_LIMIT`) costs :data:`LIMIT_BASE` plus up
+  to :data:`LIMIT_SLOPE` for its largest relative excess (:func:`limit_excess`): more than
+  any run within the limits, no more than a lost run. The limits are constraints, not
+  prices: no weight trades a degree of error against a N·m beyond the drive's peak.
 """
 from __future__ import annotations
 
@@ -22,9 +31,11 @@ import numpy as np
 
 from flexexo.paper import TABLE2
 from flexexo.reproduction.assumptions import TORQUE_LIMIT
+from flexexo.reproduction.plausibility import SPEED_LIMIT, WINDUP_LIMIT
 
 __all__ = ["Gain", "SPACES", "TUNING_CASES", "TORQUE_WEIGHT", "COST_CAP", "LOST_BASE",
-           "LOST_SLOPE", "AT_BOUND", "settings_of", "run_cost"]
+           "LOST_SLOPE", "LIMIT_BASE", "LIMIT_SLOPE", "LIMITS", "AT_BOUND", "settings_of",
+           "run_cost", "limit_excess"]
 
 #: The cases a tuning may run (Case 3 is Case 4's sines with other λ).
 TUNING_CASES = ("case1", "case2", "case4")
@@ -40,6 +51,17 @@ COST_CAP = 1000.0
 LOST_BASE = 2.0 * COST_CAP
 #: See :data:`LOST_BASE`.
 LOST_SLOPE = COST_CAP
+#: A finished run beyond the platform's limits costs ``LIMIT_BASE + LIMIT_SLOPE·min(1, x)``,
+#: ``x`` its largest relative excess (:func:`limit_excess`): above any run within the limits
+#: (at most :data:`COST_CAP`), at most a lost run's least cost (:data:`LOST_BASE`), and less
+#: the nearer the limits, which the optimizer can follow back inside them.
+LIMIT_BASE = COST_CAP
+#: See :data:`LIMIT_BASE`.
+LIMIT_SLOPE = LOST_BASE - LIMIT_BASE
+#: The platform's limits a run is held to under ``limit_penalty``, those of the plausibility
+#: check: ``(what, limit, unit)``.
+LIMITS = (("commanded torque", TORQUE_LIMIT, "N·m"), ("motor speed", SPEED_LIMIT, "rad/s"),
+          ("spring wind-up", WINDUP_LIMIT, "rad"))
 #: An optimum sits at a bound when its gain is within this fraction of the search range
 #: (on the gain's own scale, log or linear) of the range's end.
 AT_BOUND = 0.01
@@ -196,3 +218,26 @@ def run_cost(res, T: float, torque_weight: float = TORQUE_WEIGHT) -> tuple:
     E = math.degrees(Ts * float(np.abs(res.error).sum()) / T)
     V = float(np.abs(np.diff(res.tau, axis=0)).sum()) / T
     return min(E + torque_weight * V, COST_CAP), 1.0
+
+
+def limit_excess(res) -> float:
+    """How far a finished run goes beyond the platform's limits, relative to them.
+
+    The plausibility check's measures, over the whole run: the largest commanded torque
+    ``|τ|`` (before any saturation, as the check reads it), motor speed ``|θ̇|`` and spring
+    wind-up ``|θ − q|``, each against its limit of :data:`LIMITS`.
+
+    Parameters
+    ----------
+    res : SimulationResult
+        A finished run.
+
+    Returns
+    -------
+    float
+        ``max(0, max_i(peak_i / limit_i) − 1)``: 0 within every limit, 0.5 for a peak half
+        as large again as its limit.
+    """
+    peaks = (float(np.max(np.abs(res.tau))), float(np.max(np.abs(res.dtheta))),
+             float(np.max(np.abs(res.theta - res.q))))
+    return max(0.0, max(p / lim for p, (_, lim, _) in zip(peaks, LIMITS)) - 1.0)

@@ -11,9 +11,17 @@ The format (every key not listed is refused, naming its path)::
     evaluations = 2000             # per controller and seed: population × generations
     population = 40                # candidates per generation, at least 5
     # T = 20.0                     # horizon of every case [s]; the case's by default
+    # torque_limit = 30.0          # the drive's limit [N·m] in the plant while tuning (the
+    #                              # applied torque saturates there); the rung's own by default
 
     [cost]
     torque_weight = 0.016666666666666666   # [deg per N·m/s]; TORQUE_WEIGHT by default
+    # limit_penalty = true         # a run beyond the plausibility check's limits (commanded
+    #                              # torque, motor speed, spring wind-up) costs above the cap;
+    #                              # false by default
+
+Without ``torque_limit`` and ``limit_penalty`` a spec describes the first procedure exactly
+(:meth:`TuningSpec.describe` leaves both out at their defaults, so its digest is unchanged).
 
 Examples
 --------
@@ -26,6 +34,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,8 +46,8 @@ __all__ = ["TuningSpec", "tuning_spec_from_dict", "load_tuning_spec"]
 
 _KEYS = {"": ("tuning", "cost"),
          "tuning": ("name", "rung", "cases", "controllers", "seeds", "evaluations",
-                    "population", "T"),
-         "cost": ("torque_weight",)}
+                    "population", "T", "torque_limit"),
+         "cost": ("torque_weight", "limit_penalty")}
 
 
 @dataclass(frozen=True)
@@ -64,6 +73,13 @@ class TuningSpec:
         Horizon of every case [s]; None for each case's own.
     torque_weight : float
         [deg per N·m/s].
+    torque_limit : float or None
+        The drive's torque limit [N·m] set on the rung's plant while tuning (``tau_max``:
+        the applied torque saturates there, and a drive pinned at it for 1 s loses the
+        arm); None keeps the rung's own.
+    limit_penalty : bool
+        Whether a finished run beyond the plausibility check's limits costs above the cap
+        (:func:`~flexexo.studies.tuning.space.limit_excess`).
     """
 
     name: str
@@ -75,6 +91,8 @@ class TuningSpec:
     population: int = 40
     T: float | None = None
     torque_weight: float = TORQUE_WEIGHT
+    torque_limit: float | None = None
+    limit_penalty: bool = False
 
     @property
     def generations(self) -> int:
@@ -100,13 +118,19 @@ class TuningSpec:
         Returns
         -------
         dict
-            ``{"tuning": {...}, "cost": {...}}``.
+            ``{"tuning": {...}, "cost": {...}}``; ``torque_limit`` and ``limit_penalty``
+            only when set, so that a spec of the first procedure describes itself as it
+            did before they existed.
         """
-        return {"tuning": {"name": self.name, "rung": self.rung, "cases": list(self.cases),
-                           "controllers": list(self.controllers), "seeds": list(self.seeds),
-                           "evaluations": self.evaluations, "population": self.population,
-                           "T": self.T},
-                "cost": {"torque_weight": self.torque_weight}}
+        tuning = {"name": self.name, "rung": self.rung, "cases": list(self.cases),
+                  "controllers": list(self.controllers), "seeds": list(self.seeds),
+                  "evaluations": self.evaluations, "population": self.population, "T": self.T}
+        cost = {"torque_weight": self.torque_weight}
+        if self.torque_limit is not None:
+            tuning["torque_limit"] = self.torque_limit
+        if self.limit_penalty:
+            cost["limit_penalty"] = True
+        return {"tuning": tuning, "cost": cost}
 
     def digest(self) -> str:
         """SHA-256 of :meth:`describe` as canonical JSON.
@@ -187,12 +211,22 @@ def tuning_spec_from_dict(data: dict) -> TuningSpec:
         T = _number(t["T"], "tuning.T")
         if not T > 0:
             raise ValueError(f"tuning.T: expected a positive horizon [s], got {T!r}")
+    limit = None
+    if t.get("torque_limit") is not None:
+        limit = _number(t["torque_limit"], "tuning.torque_limit")
+        if not (limit > 0 and math.isfinite(limit)):
+            raise ValueError(f"tuning.torque_limit: expected a positive, finite torque [N·m], "
+                             f"got {limit!r}")
     cost = _table(data.get("cost", {}), "cost")
     weight = _number(cost.get("torque_weight", TORQUE_WEIGHT), "cost.torque_weight")
     if weight < 0:
         raise ValueError(f"cost.torque_weight: expected a non-negative weight, got {weight!r}")
+    penalty = cost.get("limit_penalty", False)
+    if not isinstance(penalty, bool):
+        raise ValueError(f"cost.limit_penalty: expected true or false, got "
+                         f"{type(penalty).__name__} {penalty!r}")
     return TuningSpec(name, rung, cases, controllers, tuple(seeds), evaluations, population,
-                      T, weight)
+                      T, weight, limit, penalty)
 
 
 def load_tuning_spec(path) -> TuningSpec:
