@@ -3,8 +3,9 @@
 The landing page and the scorecard show each claim three ways: its verdict on the ladder's
 base (the verdict matrix), where it holds over the plausible points of the verdict maps
 (:func:`flexexo.studies.maps.report.claim_reach`), and its verdict with every controller tuned
-by the same procedure (:func:`flexexo.studies.tuning.verdicts.judge_tuned`), a column that,
-like any, counts only if it passes the plausibility check.
+by the same procedure (:func:`flexexo.studies.tuning.verdicts.judge_tuned`), under each of the
+two procedures (the first, and the one within the platform's limits): columns that, like any,
+count only if they pass the plausibility check.
 """
 from __future__ import annotations
 
@@ -63,6 +64,10 @@ def _reach_cell(reach) -> str:
     return f"in part ({where}{by})"
 
 
+#: The heading of a tuned column on the landing page, by its key.
+_HEADINGS = {"tuned": "tuned gains", "tuned-limits": "tuned within the limits"}
+
+
 def overview_markdown(matrix: Matrix, reach: dict, tuned, base: str = "designed") -> str:
     """Markdown: per claim, its verdict on the base, where it holds on the maps, and tuned.
 
@@ -72,8 +77,10 @@ def overview_markdown(matrix: Matrix, reach: dict, tuned, base: str = "designed"
         The reproduction's verdict matrix.
     reach : dict
         ``{claim id: ClaimReach}`` (:func:`flexexo.studies.maps.report.claim_reach`).
-    tuned : flexexo.studies.tuning.verdicts.TunedColumn
-        The claims judged with the tuned gains.
+    tuned : TunedColumn or sequence of TunedColumn
+        The claims judged with tuned gains (:func:`flexexo.studies.tuning.verdicts.judge_tuned`),
+        one column each, in order: the first procedure's and the one within the platform's
+        limits.
     base : str
         The scenario key of the base rung.
 
@@ -83,17 +90,27 @@ def overview_markdown(matrix: Matrix, reach: dict, tuned, base: str = "designed"
         A table, one row per claim of the paper's cases and contributions (the abstract's
         rest on them): the claim, its verdict on ``base``, where it holds over the maps'
         plausible points ("everywhere", "in part", "nowhere", with the points and the
-        unknowns that decide it), and its verdict with tuned gains, marked ⚠ when the tuned
-        column fails the plausibility check (then it counts nowhere).
+        unknowns that decide it), and its verdict with each procedure's tuned gains, marked
+        ⚠ when that column fails the plausibility check (then it counts nowhere).
+
+    Raises
+    ------
+    ValueError
+        If two tuned columns share a key.
     """
-    flag = "" if tuned.plausibility.get("plausible", True) else " ⚠"
-    head = ("| claim | as designed | where it holds on the maps | tuned gains" + flag + " |\n"
-            "|---|---|---|---|")
+    columns = [tuned] if hasattr(tuned, "verdicts") else list(tuned)
+    keys = [t.scenario.key for t in columns]
+    if len(set(keys)) != len(keys):
+        raise ValueError(f"tuned: expected columns of distinct keys, got {keys}")
+    flags = ["" if t.plausibility.get("plausible", True) else " ⚠" for t in columns]
+    heads = [_HEADINGS.get(t.scenario.key, t.scenario.label) + f for t, f in zip(columns, flags)]
+    head = ("| claim | as designed | where it holds on the maps | " + " | ".join(heads) + " |\n"
+            "|---|---|---|" + "---|" * len(columns))
     rows = []
     for c in CLAIMS:
         if c.rests_on is not None:
             continue
+        cells = [f"{VERDICT_LABELS[t.verdicts[c.id].verdict]}{f}" for t, f in zip(columns, flags)]
         rows.append(f"| {md_cell(c.text)} | {VERDICT_LABELS[matrix.verdicts[c.id][base].verdict]} | "
-                    f"{_reach_cell(reach.get(c.id))} | "
-                    f"{VERDICT_LABELS[tuned.verdicts[c.id].verdict]}{flag} |")
+                    f"{_reach_cell(reach.get(c.id))} | " + " | ".join(cells) + " |")
     return head + "\n" + "\n".join(rows)

@@ -6,7 +6,10 @@ on a rung whose controllers carry the tuned gains
 numbers and judges every claim with :func:`flexexo.reproduction.matrix.judge_all`, the code
 path of the verdict matrix (:func:`flexexo.reproduction.reproduce.run_scenario`, then
 :func:`flexexo.reproduction.claims.judge`): nothing is re-implemented. The result is one
-column, labelled "tuned", that the scorecard can show beside Table 2's.
+column, labelled "tuned", that the scorecard can show beside Table 2's; a tuning within the
+platform's limits (a spec with ``torque_limit`` or ``limit_penalty``) gives its own column,
+:data:`LIMITS_KEY`, judged on the plant it was tuned on (the drive's torque limit included):
+:func:`judge_tuning` picks the key and the plant from the tuning's spec.
 
 The rest of the module lays out a :class:`~flexexo.studies.tuning.run.Tuning` for its chapter:
 the costs and gains as tables (:func:`costs_table`, :func:`gains_table`), the cost
@@ -21,13 +24,13 @@ from flexexo.reproduction.claims import CLAIMS, claim
 from flexexo.reproduction.matrix import judge_all
 from flexexo.reproduction.reproduce import run_scenario
 from flexexo.reproduction.rules import VERDICT_LABELS
-from flexexo.reproduction.plausibility import SPEED_LIMIT
+from flexexo.reproduction.plausibility import SPEED_LIMIT, WINDUP_LIMIT
 from flexexo.reproduction.scenarios import Scenario, scenario
 from flexexo.reproduction.assumptions import TORQUE_LIMIT
-from flexexo.studies.tuning.space import AT_BOUND, SPACES
+from flexexo.studies.tuning.space import AT_BOUND, COST_CAP, LOST_BASE, SPACES
 
-__all__ = ["COMPARATIVE", "TUNED_KEY", "TunedColumn", "tuned_scenario", "judge_tuned",
-           "spaces_table", "costs_table", "gains_table", "verdict_table", "history_figure",
+__all__ = ["COMPARATIVE", "TUNED_KEY", "LIMITS_KEY", "TunedColumn", "tuned_scenario",
+           "judge_tuned", "column_key", "judge_tuning", "procedures_table", "spaces_table", "costs_table", "gains_table", "verdict_table", "history_figure",
            "summary", "as_markdown"]
 
 #: The paper's comparative claims: those that compare their subjects with another
@@ -36,6 +39,8 @@ __all__ = ["COMPARATIVE", "TUNED_KEY", "TunedColumn", "tuned_scenario", "judge_t
 COMPARATIVE = tuple(c.id for c in CLAIMS if c.comparators and c.rests_on is None)
 #: The key (and column) of the tuned scenario.
 TUNED_KEY = "tuned"
+#: The key (and column) of the scenario tuned within the platform's limits.
+LIMITS_KEY = "tuned-limits"
 _NAMES = {"pid": "PID", "stsmc": "STSMC", "istsmc": "ISTSMC"}
 _CASE_NAMES = {"case1": "Case 1", "case2": "Case 2", "case3": "Case 3", "case4": "Case 4",
                "sampling": "the sampling sweep"}
@@ -64,7 +69,8 @@ class TunedColumn:
     plausibility: dict
 
 
-def tuned_scenario(gains: tuple, rung: str = "designed") -> Scenario:
+def tuned_scenario(gains: tuple, rung: str = "designed", *, torque_limit: float | None = None,
+                   key: str = TUNED_KEY) -> Scenario:
     """The rung ``rung`` with its controllers carrying ``gains``.
 
     Parameters
@@ -74,31 +80,52 @@ def tuned_scenario(gains: tuple, rung: str = "designed") -> Scenario:
         (:meth:`flexexo.studies.tuning.run.Tuning.gains`).
     rung : str
         Key of the scenario the gains were tuned on.
+    torque_limit : float, optional
+        The drive's torque limit [N·m] the gains were tuned under (``tau_max`` of the
+        column's plant); None keeps the rung's.
+    key : str
+        The column's key: :data:`TUNED_KEY`, or :data:`LIMITS_KEY` for gains tuned within
+        the platform's limits.
 
     Returns
     -------
     Scenario
-        Key :data:`TUNED_KEY`, kind ``"tuned"``, based on ``rung``.
+        Key ``key``, kind ``"tuned"``, based on ``rung``.
     """
     base = scenario(rung)
     tuned = sorted({c for c, _, _ in gains})
-    return Scenario(TUNED_KEY, f"{base.label}, tuned gains", "tuned",
-                    base.assumptions.replace(gains=tuple(gains)),
-                    f"the gains of {', '.join(_NAMES[c] for c in tuned) or 'no controller'} "
-                    f"replaced by those one tuning procedure found",
-                    "every controller tuned by the same optimizer, budget and cost on the "
-                    "same cases (flexexo.studies.tuning)", rung)
+    a = base.assumptions.replace(gains=tuple(gains))
+    who = ', '.join(_NAMES[c] for c in tuned) or 'no controller'
+    if torque_limit is None:
+        return Scenario(key, f"{base.label}, tuned gains", "tuned", a,
+                        f"the gains of {who} replaced by those one tuning procedure found",
+                        "every controller tuned by the same optimizer, budget and cost on the "
+                        "same cases (flexexo.studies.tuning)", rung)
+    return Scenario(key, f"{base.label}, {torque_limit:g} N·m drive, tuned within its limits",
+                    "tuned", a.replace(tau_max=float(torque_limit)),
+                    f"the drive's torque limited to {torque_limit:g} N·m, and the gains of "
+                    f"{who} replaced by those one tuning procedure found within the platform's "
+                    f"limits", "every controller tuned by the same optimizer, budget and cost on "
+                    "the same cases, on the plant with the drive's limit, runs beyond the "
+                    "plausibility check's limits costed above every run within them "
+                    "(flexexo.studies.tuning)", rung)
 
 
-def judge_tuned(gains: tuple, rung: str = "designed") -> TunedColumn:
+def judge_tuned(gains: tuple, rung: str = "designed", *, torque_limit: float | None = None,
+                key: str = TUNED_KEY) -> TunedColumn:
     """Every claim judged with the tuned gains, by the verdict matrix's own code.
 
     Parameters
     ----------
     gains : tuple of (controller, setting, value)
-        The tuned gains; an empty tuple gives Table 2's, and so the rung's own column.
+        The tuned gains; an empty tuple gives Table 2's, and so the rung's own column
+        (with ``torque_limit``, the rung's with that limit).
     rung : str
         Key of the scenario the gains were tuned on.
+    torque_limit : float, optional
+        The drive's torque limit [N·m] they were tuned under; None keeps the rung's.
+    key : str
+        The column's key (:func:`tuned_scenario`).
 
     Returns
     -------
@@ -106,11 +133,72 @@ def judge_tuned(gains: tuple, rung: str = "designed") -> TunedColumn:
         Each seed of the rung run by :func:`~flexexo.reproduction.reproduce.run_scenario`
         and every claim judged by :func:`~flexexo.reproduction.matrix.judge_all`.
     """
-    sc = tuned_scenario(gains, rung)
+    sc = tuned_scenario(gains, rung, torque_limit=torque_limit, key=key)
     numbers = [run_scenario(sc, seed) for seed in sc.assumptions.seeds]
     m = judge_all([sc], {sc.key: numbers})
     return TunedColumn(sc, {c.id: m.verdicts[c.id][sc.key] for c in CLAIMS}, numbers,
                        m.plausibility.get(sc.key, {"plausible": True, "fails": []}))
+
+
+def column_key(spec) -> str:
+    """The column key of a tuning's gains: :data:`LIMITS_KEY` within the limits, else
+    :data:`TUNED_KEY`.
+
+    Parameters
+    ----------
+    spec : TuningSpec
+
+    Returns
+    -------
+    str
+    """
+    return LIMITS_KEY if (spec.torque_limit is not None or spec.limit_penalty) else TUNED_KEY
+
+
+def judge_tuning(tuning, table2: bool = False) -> TunedColumn:
+    """Every claim judged with a tuning's best gains, on the plant it tuned them on.
+
+    Parameters
+    ----------
+    tuning : Tuning
+        As :func:`flexexo.studies.tuning.run.load_tuning` reads it.
+    table2 : bool
+        Judge Table 2's gains on that plant instead (the like-for-like baseline of a
+        tuning under a torque limit the rung lacks).
+
+    Returns
+    -------
+    TunedColumn
+        :func:`judge_tuned` on the spec's rung and torque limit, keyed by
+        :func:`column_key`.
+    """
+    spec = tuning.spec
+    return judge_tuned(() if table2 else tuning.gains(), spec.rung,
+                       torque_limit=spec.torque_limit, key=column_key(spec))
+
+
+def procedures_table(columns: dict, claims=COMPARATIVE):
+    """The claims' verdicts under several columns, one column each, without the measures.
+
+    Parameters
+    ----------
+    columns : dict
+        ``{heading: {claim id: Verdict}}``, in the order to show them (a
+        :class:`TunedColumn`'s ``verdicts``, or a column of the verdict matrix).
+    claims : sequence of str
+        Claim ids; the comparative claims by default.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by the claim's text; one column of verdict labels per heading.
+    """
+    import pandas as pd
+
+    texts = {c.id: c.text for c in CLAIMS}
+    rows = [{"claim": texts[cid], **{h: VERDICT_LABELS[col[cid].verdict]
+                                     for h, col in columns.items()}} for cid in claims]
+    return pd.DataFrame(rows).set_index("claim")
 
 
 def spaces_table(tuning):
@@ -270,7 +358,7 @@ def history_figure(tuning):
     -------
     matplotlib.figure.Figure
         Log-scaled cost; the dashed line is Table 2's gains' cost, the dotted one the
-        cap above which a run was lost.
+        cap above which a run was lost (or, within the platform's limits, beyond them).
     """
     import matplotlib.pyplot as plt
 
@@ -285,7 +373,9 @@ def history_figure(tuning):
         for k, (seed, part) in enumerate(mine.groupby("seed")):
             ax.semilogy(part["evaluation"], part["best"], color=f"C{k}", label=f"seed {seed}")
         ax.axhline(rec["table2_cost"][c], color="k", ls="--", lw=1, label="Table 2's gains")
-        ax.axhline(COST_CAP, color="0.5", ls=":", lw=1, label="lost above")
+        ax.axhline(COST_CAP, color="0.5", ls=":", lw=1,
+                   label="beyond the limits or lost above" if "limits" in rec["cost"]
+                   else "lost above")
         ax.set(title=_NAMES[c], xlabel="evaluations")
     axes[0][0].set_ylabel("best cost so far")
     axes[0][0].legend(fontsize=8)
@@ -341,9 +431,10 @@ def summary(tuning, table2: dict, tuned: TunedColumn) -> str:
                                  "ISTSMC's larger space."))
     for c, b in best.items():
         bounds = [f"{g} ({w})" for g, w in b["at_bound"].items() if w]
-        lost = t2[c] > 1000.0
+        what = (" (which lose the arm)" if t2[c] > LOST_BASE else
+                " (which go beyond the platform's limits)" if t2[c] > COST_CAP else "")
         out.append(f"{_NAMES[c]}: cost {_fmt(b['cost'])} tuned against {_fmt(t2[c])} with "
-                   f"Table 2's gains" + (" (which lose the arm)" if lost else "") + "; "
+                   f"Table 2's gains" + what + "; "
                    + ("gains at a bound: " + ", ".join(bounds) if bounds
                       else "no gain at a bound") + ".")
     tuned_on = set(rec["spec"]["tuning"]["cases"])
@@ -355,14 +446,26 @@ def summary(tuning, table2: dict, tuned: TunedColumn) -> str:
         f"{len(unseen)} {'run does' if len(unseen) == 1 else 'runs do'} not finish: "
         + "; ".join(unseen) + "."))
     pl = tuned.numbers[0].plausibility if tuned.numbers else None
+    limited = "limits" in rec["cost"]
+    demands = ("" if pl is None else
+               f"commanded torque up to {_fmt(pl.max_torque_Nm)} N·m ({pl.torque_run}) "
+               f"against the assumed drive's {_fmt(TORQUE_LIMIT)} N·m, motor speed up to "
+               f"{_fmt(pl.max_motor_speed_rad_s)} rad/s ({pl.speed_run}) against "
+               f"{_fmt(SPEED_LIMIT)} rad/s")
     if not tuned.plausibility["plausible"] and pl is not None:
+        why = ("The rung has no torque limit and the cost no term for peak torque, so nothing "
+               "in the tuning held them back." if not limited else
+               "The tuning held only its own cases to the limits"
+               + (f" ({', '.join(_CASE_NAMES.get(c, c) for c in sorted(tuned_on))}, where "
+                  "every tuned controller's best run stays within them)"
+                  if all(b["cost"] <= COST_CAP for b in best.values()) else "")
+               + "; what exceeds them here is in the cases it did not see.")
         out.append("With the tuned gains the rung fails the plausibility check ("
-                   + "; ".join(tuned.plausibility["fails"]) + "): "
-                   f"commanded torque up to {_fmt(pl.max_torque_Nm)} N·m ({pl.torque_run}) "
-                   f"against the assumed drive's {_fmt(TORQUE_LIMIT)} N·m, motor speed up to "
-                   f"{_fmt(pl.max_motor_speed_rad_s)} rad/s ({pl.speed_run}) against "
-                   f"{_fmt(SPEED_LIMIT)} rad/s. The rung has no torque limit and the cost no "
-                   "term for peak torque, so nothing in the tuning held them back.")
+                   + "; ".join(tuned.plausibility["fails"]) + "): " + demands + ". " + why)
+    elif pl is not None:
+        out.append("With the tuned gains the rung passes the plausibility check: " + demands
+                   + f", spring wind-up up to {_fmt(pl.max_windup_rad)} rad ({pl.windup_run}) "
+                   f"against {_fmt(WINDUP_LIMIT)} rad, and ISTSMC tracks Case 4.")
     ok = lambda col: [cid for cid in COMPARATIVE if col[cid].verdict == "reproduced"]  # noqa: E731
     a, b = ok(table2), ok(tuned.verdicts)
     moved = [cid for cid in COMPARATIVE if table2[cid].verdict != tuned.verdicts[cid].verdict]
