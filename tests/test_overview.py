@@ -95,3 +95,28 @@ def test_the_overview_has_a_row_per_case_claim_with_its_three_verdicts(maps):
     assert "— (on no map)" in next(r for r in rows if r.startswith("| PID overshoots"))
     plain = overview_markdown(_matrix(), reach, _tuned(plausible=True))
     assert "⚠" not in plain
+
+
+def _limits(verdict="reproduced", plausible=True):
+    sc = tuned_scenario((("stsmc", "k1", 80.0),), torque_limit=30.0, key="tuned-limits")
+    return TunedColumn(sc, {c.id: Verdict(c.id, sc.key, verdict, "—", "") for c in CLAIMS}, [],
+                       {"plausible": plausible, "fails": [] if plausible else ["x"]})
+
+
+def test_both_procedures_get_their_column_in_the_matrix_and_on_the_landing_page(maps):
+    both = with_tuned_column(with_tuned_column(_matrix(), _tuned(plausible=False)),
+                             _limits(verdict="partly"))
+    assert [s.key for s in both.scenarios] == ["designed", "tuned", "tuned-limits"]
+    assert both.short_labels(("rung", "tuned")) == {"designed": "R1", "tuned": "T1",
+                                                    "tuned-limits": "T2"}
+    assert both.scenarios[-1].assumptions.tau_max == 30.0
+    reach = claim_reach({"hand": maps._table(plausible=maps.OK, verdicts=maps.VERDICTS)})
+    md = overview_markdown(_matrix(), reach, [_tuned(plausible=False), _limits(verdict="partly")])
+    lines = md.splitlines()
+    assert lines[0] == ("| claim | as designed | where it holds on the maps | tuned gains ⚠ | "
+                        "tuned within the limits |")
+    assert lines[1] == "|---|---|---|---|---|"
+    torque = next(r for r in lines[2:] if r.startswith("| ISTSMC's torque is similar"))
+    assert torque.endswith(f"| {VERDICT_LABELS['reproduced']} ⚠ | {VERDICT_LABELS['partly']} |")
+    with pytest.raises(ValueError, match=r"^tuned: expected columns of distinct keys"):
+        overview_markdown(_matrix(), reach, [_tuned(), _tuned()])

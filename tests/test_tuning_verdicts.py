@@ -13,8 +13,11 @@ from flexexo.reproduction.scenarios import AS_DESIGNED, sine_reference
 from flexexo.sim.simulation import simulate
 from flexexo.studies.tuning.run import load_tuning
 from flexexo.studies.tuning.space import AT_BOUND
-from flexexo.studies.tuning.verdicts import (COMPARATIVE, costs_table, gains_table, history_figure,
-                                             judge_tuned, summary, verdict_table)
+from flexexo.reproduction.rules import VERDICT_LABELS
+from flexexo.studies.tuning.verdicts import (COMPARATIVE, LIMITS_KEY, TUNED_KEY, column_key,
+                                             costs_table, gains_table, history_figure,
+                                             judge_tuned, judge_tuning, procedures_table,
+                                             summary, verdict_table)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -93,3 +96,60 @@ def test_the_history_figure_has_a_line_per_seed(tuning):
         assert all(len(ax.lines) == seeds + 2 for ax in fig.axes)  # seeds, Table 2, the cap
     finally:
         plt.close(fig)
+
+
+# --------------------------------------------------------------------------- within the limits
+
+@pytest.fixture(scope="module")
+def limits_tuning():
+    return load_tuning(ROOT / "book" / "data" / "tuning-limits")
+
+
+@pytest.fixture(scope="module")
+def limits_column(limits_tuning):
+    return judge_tuning(limits_tuning)
+
+
+def test_the_limits_column_runs_on_the_plant_it_was_tuned_on(limits_tuning, limits_column):
+    """Key, drive limit and gains of the second procedure's column; its Case 4 ISTSMC numbers
+    are those of a plain run with those gains and the 30 N·m drive."""
+    from flexexo.reproduction.assumptions import TORQUE_LIMIT
+
+    sc = limits_column.scenario
+    assert (sc.key, sc.kind, sc.assumptions.tau_max) == (LIMITS_KEY, "tuned", TORQUE_LIMIT)
+    assert sc.assumptions.gains == limits_tuning.gains()
+    assert column_key(limits_tuning.spec) == LIMITS_KEY
+    assert column_key(load_tuning(ROOT / "book" / "data" / "tuning").spec) == TUNED_KEY
+    ctrl = sc.assumptions.istsmc()
+    assert ctrl.k2 == limits_tuning.record["best"]["istsmc"]["gains"]["k2"]
+    res = simulate(AS_DESIGNED.plant(), ctrl, sine_reference(), 20.0,
+                   **AS_DESIGNED.replace(tau_max=TORQUE_LIMIT).sim_kwargs(0))
+    late = res.t >= 2.0
+    rms = [math.degrees(float(np.sqrt(np.mean(res.error[late, j] ** 2)))) for j in (0, 1)]
+    np.testing.assert_allclose(limits_column.numbers[0].case4.istsmc.rmse_deg, rms, rtol=1e-6)
+
+
+def test_table2_on_the_limited_plant_is_its_own_baseline(limits_tuning):
+    """Table 2's gains on the plant with the drive's limit: the same key and limit, no gains."""
+    base = judge_tuning(limits_tuning, table2=True)
+    assert base.scenario.assumptions.gains == () and base.scenario.assumptions.tau_max == 30.0
+    assert set(base.verdicts) == {c.id for c in CLAIMS}
+
+
+def test_the_summary_says_what_the_limits_held(limits_tuning, limits_column):
+    text = summary(limits_tuning, judge_tuning(limits_tuning, table2=True).verdicts,
+                   limits_column)
+    if limits_column.plausibility["plausible"]:
+        assert "passes the plausibility check" in text
+    else:
+        assert "fails the plausibility check" in text and "did not see" in text
+        assert "has no torque limit" not in text  # that is the first procedure's reason
+
+
+def test_the_procedures_table_has_a_column_per_procedure(table2, tuned, limits_column):
+    tab = procedures_table({"Table 2": table2.verdicts, "T1": tuned.verdicts,
+                            "T2": limits_column.verdicts})
+    assert list(tab.columns) == ["Table 2", "T1", "T2"] and len(tab) == len(COMPARATIVE)
+    texts = {c.id: c.text for c in CLAIMS}
+    for cid in COMPARATIVE:
+        assert tab.loc[texts[cid], "T2"] == VERDICT_LABELS[limits_column.verdicts[cid].verdict]
