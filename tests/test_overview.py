@@ -120,3 +120,18 @@ def test_both_procedures_get_their_column_in_the_matrix_and_on_the_landing_page(
     assert torque.endswith(f"| {VERDICT_LABELS['reproduced']} ⚠ | {VERDICT_LABELS['partly']} |")
     with pytest.raises(ValueError, match=r"^tuned: expected columns of distinct keys"):
         overview_markdown(_matrix(), reach, [_tuned(), _tuned()])
+
+
+def test_the_fair_tuning_sentence_counts_only_plausible_columns():
+    from flexexo.studies.overview import fair_tuning_sentence
+
+    n = sum(c.rests_on is None for c in CLAIMS)
+    none = fair_tuning_sentence([_tuned(plausible=False), _limits(plausible=False)])
+    assert "No tuned column passes it" in none and "claims are reproduced" not in none
+    one = fair_tuning_sentence([_tuned(plausible=False), _limits(verdict="reproduced")])
+    assert f"{n} of {n} claims are reproduced" in one and "No tuned column" not in one
+    assert "procedure within the limits, whose column passes" in one
+    assert ("The column of the first procedure fails the plausibility check (the drive's torque "
+            "limit exceeded).") in one
+    zero = fair_tuning_sentence([_limits(verdict="partly")])
+    assert f"0 of {n} claims are reproduced." in zero

@@ -13,7 +13,7 @@ from flexexo.reproduction.claims import CLAIMS
 from flexexo.reproduction.matrix import Matrix, md_cell
 from flexexo.reproduction.rules import VERDICT_LABELS
 
-__all__ = ["with_tuned_column", "overview_markdown"]
+__all__ = ["with_tuned_column", "overview_markdown", "fair_tuning_sentence"]
 
 
 def with_tuned_column(matrix: Matrix, tuned) -> Matrix:
@@ -114,3 +114,45 @@ def overview_markdown(matrix: Matrix, reach: dict, tuned, base: str = "designed"
         rows.append(f"| {md_cell(c.text)} | {VERDICT_LABELS[matrix.verdicts[c.id][base].verdict]} | "
                     f"{_reach_cell(reach.get(c.id))} | " + " | ".join(cells) + " |")
     return head + "\n" + "\n".join(rows)
+
+
+#: How the sentences name a tuned column's procedure, by its key.
+_PROCEDURES = {"tuned": "the first procedure", "tuned-limits": "the procedure within the limits"}
+
+
+def fair_tuning_sentence(tuned) -> str:
+    """Markdown: whether any claim survives fair tuning on a plausible column.
+
+    Parameters
+    ----------
+    tuned : sequence of TunedColumn
+        The tuned columns of :func:`overview_markdown`, in its order.
+
+    Returns
+    -------
+    str
+        For each column that passes the plausibility check, the claims (of the paper's
+        cases and contributions) it reproduces; for each that fails, what fails; and, if
+        none passes, that fair tuning shows no claim holding on a plausible platform.
+    """
+    from flexexo.reproduction.claims import claim
+
+    ids = [c.id for c in CLAIMS if c.rests_on is None]
+    out, ok = [], []
+    for t in tuned:
+        name = _PROCEDURES.get(t.scenario.key, t.scenario.label)
+        if t.plausibility.get("plausible", True):
+            held = [cid for cid in ids if t.verdicts[cid].verdict == "reproduced"]
+            ok.append(name)
+            out.append(f"With the gains of {name}, whose column passes the plausibility check, "
+                       f"{len(held)} of {len(ids)} claims are reproduced"
+                       + (": " + "; ".join(f"“{claim(cid).text}”" for cid in held) if held
+                          else "") + ".")
+        else:
+            out.append(f"The column of {name} fails the plausibility check ("
+                       + "; ".join(t.plausibility.get("fails", [])) + ").")
+    if tuned and not ok:
+        out.append("No tuned column passes it, so neither procedure shows a claim surviving "
+                   "fair tuning on a plausible platform: their verdicts say what gains tuned "
+                   "for nominal tracking do, and count nowhere.")
+    return " ".join(out)

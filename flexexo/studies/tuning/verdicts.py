@@ -30,7 +30,8 @@ from flexexo.reproduction.assumptions import TORQUE_LIMIT
 from flexexo.studies.tuning.space import AT_BOUND, COST_CAP, LOST_BASE, SPACES
 
 __all__ = ["COMPARATIVE", "TUNED_KEY", "LIMITS_KEY", "TunedColumn", "tuned_scenario",
-           "judge_tuned", "column_key", "judge_tuning", "procedures_table", "spaces_table", "costs_table", "gains_table", "verdict_table", "history_figure",
+           "judge_tuned", "column_key", "judge_tuning", "procedures_table", "outcomes_table",
+           "compare_tunings", "spaces_table", "costs_table", "gains_table", "verdict_table", "history_figure",
            "summary", "as_markdown"]
 
 #: The paper's comparative claims: those that compare their subjects with another
@@ -475,4 +476,68 @@ def summary(tuning, table2: dict, tuned: TunedColumn) -> str:
                   + "; ".join(f"“{claim(cid).text}” from {VERDICT_LABELS[table2[cid].verdict]} to "
                               f"{VERDICT_LABELS[tuned.verdicts[cid].verdict]}" for cid in moved)
                   + "." if moved else "no verdict moves."))
+    return "\n\n".join(out)
+
+
+def outcomes_table(tuning):
+    """How the evaluations of each controller ended: within the limits, beyond them, lost.
+
+    Parameters
+    ----------
+    tuning : Tuning
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per controller: ``evaluations`` (over every seed), ``finished`` (cost at
+        most the cap: within the platform's limits, under ``limit_penalty``), ``beyond the
+        limits`` (above the cap, at most ``LOST_BASE``: finished beyond a limit; always 0
+        without ``limit_penalty``) and ``lost`` (above ``LOST_BASE``: lost or diverged).
+    """
+    import pandas as pd
+
+    h = tuning.history
+    rows = []
+    for c in tuning.record["spec"]["tuning"]["controllers"]:
+        cost = h.loc[h["controller"] == c, "cost"]
+        rows.append({"controller": _NAMES[c], "evaluations": len(cost),
+                     "finished": int((cost <= COST_CAP).sum()),
+                     "beyond the limits": int(((cost > COST_CAP) & (cost <= LOST_BASE)).sum()),
+                     "lost": int((cost > LOST_BASE).sum())})
+    return pd.DataFrame(rows).set_index("controller")
+
+
+def compare_tunings(first, second) -> str:
+    """Two procedures' optima compared, in sentences written from their records (Markdown).
+
+    Parameters
+    ----------
+    first, second : Tuning
+        The first procedure's tuning and the one within the platform's limits.
+
+    Returns
+    -------
+    str
+        How many of the second's evaluations went beyond the limits, per controller; and
+        per controller the two best costs and the largest relative difference between the
+        two procedures' best gains.
+    """
+    out = []
+    hits = outcomes_table(second)
+    beyond = [f"{c} {int(r['beyond the limits'])} of {int(r['evaluations'])}"
+              for c, r in hits.iterrows()]
+    out.append("Evaluations of the second procedure that finished beyond the platform's "
+               "limits (and so cost above every run within them): " + ", ".join(beyond) + ".")
+    a, b = first.record["best"], second.record["best"]
+    parts = []
+    for c in second.record["spec"]["tuning"]["controllers"]:
+        if c not in a:
+            continue
+        rel, gain = max((abs(b[c]["gains"][g] - v) / abs(v), g) for g, v in a[c]["gains"].items())
+        pct = f"{100 * rel:.2g}" if 100 * rel < 10 else f"{100 * rel:.0f}"
+        same = ("the same gains" if rel == 0.0 else
+                f"gains that differ from the first's by up to {pct} % ({gain})")
+        parts.append(f"{_NAMES[c]} costs {_fmt(b[c]['cost'])} (first procedure: "
+                     f"{_fmt(a[c]['cost'])}), with {same}")
+    out.append("Best of all seeds: " + "; ".join(parts) + ".")
     return "\n\n".join(out)
