@@ -153,3 +153,32 @@ def test_the_procedures_table_has_a_column_per_procedure(table2, tuned, limits_c
     texts = {c.id: c.text for c in CLAIMS}
     for cid in COMPARATIVE:
         assert tab.loc[texts[cid], "T2"] == VERDICT_LABELS[limits_column.verdicts[cid].verdict]
+
+
+def test_the_outcomes_add_up_and_only_the_limits_procedure_has_runs_beyond_them(tuning,
+                                                                                limits_tuning):
+    from flexexo.studies.tuning.space import COST_CAP, LOST_BASE
+    from flexexo.studies.tuning.verdicts import outcomes_table
+
+    for t in (tuning, limits_tuning):
+        tab = outcomes_table(t)
+        h = t.history
+        for name, row in tab.iterrows():
+            assert row["finished"] + row["beyond the limits"] + row["lost"] == row["evaluations"]
+        assert tab["evaluations"].sum() == len(h)
+        assert tab["lost"].sum() == int((h["cost"] > LOST_BASE).sum())
+    assert outcomes_table(tuning)["beyond the limits"].sum() == 0  # no limits in its cost
+    beyond = limits_tuning.history["cost"].between(COST_CAP, LOST_BASE, inclusive="right")
+    assert outcomes_table(limits_tuning)["beyond the limits"].sum() == int(beyond.sum())
+
+
+def test_the_comparison_of_two_tunings_names_equal_and_differing_gains(tuning, limits_tuning):
+    from flexexo.studies.tuning.verdicts import compare_tunings
+
+    same = compare_tunings(tuning, tuning)
+    assert same.count("with the same gains") == len(tuning.record["best"])
+    text = compare_tunings(tuning, limits_tuning)
+    a, b = tuning.record["best"], limits_tuning.record["best"]
+    for c, name in (("pid", "PID"), ("stsmc", "STSMC"), ("istsmc", "ISTSMC")):
+        part = text.split(f"{name} costs ")[1].split(";")[0]
+        assert ("with the same gains" in part) == (a[c]["gains"] == b[c]["gains"]), c
