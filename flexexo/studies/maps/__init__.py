@@ -2,9 +2,10 @@
 
 ``unknowns`` (the platform's continuous unknowns), ``spec`` (a map as a TOML file of
 ``kind = "verdicts"``), ``run`` (the claims judged at every point by the scorecard's rules,
-in resumable chunks: :func:`judge_point`, :func:`run_map`, :func:`load_map`), ``report``
-(what the maps say, in words) and ``plots`` (the maps drawn; matplotlib is imported there
-only).
+in resumable chunks: :func:`~flexexo.studies.maps.run.judge_point`,
+:func:`~flexexo.studies.maps.run.run_map`, :func:`~flexexo.studies.maps.run.load_map`),
+``report`` (what the maps say, in words) and ``plots`` (the maps drawn; matplotlib is
+imported there only).
 """
 from flexexo.studies.maps.unknowns import UNKNOWNS, Unknown
 from flexexo.studies.maps.spec import KIND, MapAxis, VerdictMapSpec, verdict_spec_from_dict
