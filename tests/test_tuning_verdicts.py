@@ -163,8 +163,9 @@ def test_the_outcomes_add_up_and_only_the_limits_procedure_has_runs_beyond_them(
     for t in (tuning, limits_tuning):
         tab = outcomes_table(t)
         h = t.history
+        ok = "within the limits" if t is limits_tuning else "finished"
         for name, row in tab.iterrows():
-            assert row["finished"] + row["beyond the limits"] + row["lost"] == row["evaluations"]
+            assert row[ok] + row["beyond the limits"] + row["lost"] == row["evaluations"]
         assert tab["evaluations"].sum() == len(h)
         assert tab["lost"].sum() == int((h["cost"] > LOST_BASE).sum())
     assert outcomes_table(tuning)["beyond the limits"].sum() == 0  # no limits in its cost
@@ -182,3 +183,9 @@ def test_the_comparison_of_two_tunings_names_equal_and_differing_gains(tuning, l
     for c, name in (("pid", "PID"), ("stsmc", "STSMC"), ("istsmc", "ISTSMC")):
         part = text.split(f"{name} costs ")[1].split(";")[0]
         assert ("with the same gains" in part) == (a[c]["gains"] == b[c]["gains"]), c
+
+
+def test_the_side_by_side_table_takes_its_headings(table2, tuned):
+    tab = verdict_table(table2.verdicts, tuned, names=("Table 2, 30 N·m", "T2"))
+    assert list(tab.columns) == ["claim", "where", "Table 2, 30 N·m", "measured (Table 2, 30 N·m)",
+                                 "T2", "measured (T2)", "moved"]

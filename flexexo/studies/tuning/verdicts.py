@@ -316,7 +316,8 @@ def gains_table(tuning):
     return pd.DataFrame(rows).set_index(["controller", "gain"])
 
 
-def verdict_table(table2: dict, tuned: TunedColumn, claims=COMPARATIVE):
+def verdict_table(table2: dict, tuned: TunedColumn, claims=COMPARATIVE,
+                  names=("Table 2", "tuned")):
     """The claims' verdicts with Table 2's gains and with tuned gains, side by side.
 
     Parameters
@@ -328,12 +329,15 @@ def verdict_table(table2: dict, tuned: TunedColumn, claims=COMPARATIVE):
         :func:`judge_tuned` of the tuned gains.
     claims : sequence of str
         Claim ids; the comparative claims by default.
+    names : (str, str)
+        The two columns' headings (the measures' are ``measured (<name>)``).
 
     Returns
     -------
     pandas.DataFrame
         One row per claim: ``claim`` (its text), ``where``, the verdict and what was measured
-        under ``Table 2`` and under ``tuned``, and ``moved`` (whether the verdict differs).
+        under ``names[0]`` (by default ``Table 2``) and under ``names[1]`` (``tuned``), and
+        ``moved`` (whether the verdict differs).
     """
     import pandas as pd
 
@@ -341,9 +345,10 @@ def verdict_table(table2: dict, tuned: TunedColumn, claims=COMPARATIVE):
     rows = []
     for cid in claims:
         a, b = table2[cid], tuned.verdicts[cid]
+        first, second = names
         rows.append({"id": cid, "claim": texts[cid].text, "where": texts[cid].where,
-                     "Table 2": VERDICT_LABELS[a.verdict], "measured (Table 2)": a.measured,
-                     "tuned": VERDICT_LABELS[b.verdict], "measured (tuned)": b.measured,
+                     first: VERDICT_LABELS[a.verdict], f"measured ({first})": a.measured,
+                     second: VERDICT_LABELS[b.verdict], f"measured ({second})": b.measured,
                      "moved": a.verdict != b.verdict})
     return pd.DataFrame(rows).set_index("id")
 
@@ -490,18 +495,19 @@ def outcomes_table(tuning):
     -------
     pandas.DataFrame
         One row per controller: ``evaluations`` (over every seed), ``finished`` (cost at
-        most the cap: within the platform's limits, under ``limit_penalty``), ``beyond the
+        most the cap; headed ``within the limits`` under ``limit_penalty``), ``beyond the
         limits`` (above the cap, at most ``LOST_BASE``: finished beyond a limit; always 0
         without ``limit_penalty``) and ``lost`` (above ``LOST_BASE``: lost or diverged).
     """
     import pandas as pd
 
     h = tuning.history
+    ok = "within the limits" if "limits" in tuning.record["cost"] else "finished"
     rows = []
     for c in tuning.record["spec"]["tuning"]["controllers"]:
         cost = h.loc[h["controller"] == c, "cost"]
         rows.append({"controller": _NAMES[c], "evaluations": len(cost),
-                     "finished": int((cost <= COST_CAP).sum()),
+                     ok: int((cost <= COST_CAP).sum()),
                      "beyond the limits": int(((cost > COST_CAP) & (cost <= LOST_BASE)).sum()),
                      "lost": int((cost > LOST_BASE).sum())})
     return pd.DataFrame(rows).set_index("controller")
