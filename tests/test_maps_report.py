@@ -83,7 +83,7 @@ def test_the_words_follow_the_regions():
     assert "holds on part of the plausible region, 4 of 11 points, all with spring_rate from 20 " \
            "N·m/rad to 115 N·m/rad and gravity_factor from 0 to 0.25" in lines[1]
     assert "holds nowhere plausible (inconclusive at 6 points, not reproduced at 5 points); " \
-           "gravity_factor decides it." in lines[2]
+           "gravity in the plane of motion, sin(tilt) decides it." in lines[2]
     assert varying_claims(table) == ["C1-STSMC-track", "C4-reversal", "C4-torque"]  # CLAIMS' order
     assert uniform_claims(_table(verdicts={c: (lambda i, j: "partly") for c in CLAIMS3})) == {
         c: "partly" for c in CLAIMS3}

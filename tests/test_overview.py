@@ -88,10 +88,10 @@ def test_the_overview_has_a_row_per_case_claim_with_its_three_verdicts(maps):
     assert len(rows) == sum(c.rests_on is None for c in CLAIMS)
     torque = next(r for r in rows if r.startswith("| ISTSMC's torque is similar in size to STSMC's |"))
     assert torque == (f"| ISTSMC's torque is similar in size to STSMC's | {VERDICT_LABELS['not reproduced']} | "
-                      f"everywhere (11 of 11 points, 1 of 1 maps) | {VERDICT_LABELS['reproduced']} ⚠ |")
+                      f"everywhere (11 of 11 plausible points, on 1 of 1 map) | {VERDICT_LABELS['reproduced']} ⚠ |")
     rev = next(r for r in rows if r.startswith("| ISTSMC's error at the reversals"))
-    assert "in part (4 of 11 points, 1 of 1 maps; decided by gravity_factor, spring_rate)" in rev
-    assert "nowhere (0 of 11 points, 0 of 1 maps)" in next(r for r in rows if r.startswith("| STSMC tracks the step"))
+    assert "in part (4 of 11 plausible points, on 1 of 1 map; decided by gravity in the plane of motion, sin(tilt) and spring rate K1 = K2)" in rev
+    assert "nowhere (0 of 11 plausible points, on 0 of 1 map)" in next(r for r in rows if r.startswith("| STSMC tracks the step"))
     assert "— (on no map)" in next(r for r in rows if r.startswith("| PID overshoots"))
     plain = overview_markdown(_matrix(), reach, _tuned(plausible=True))
     assert "⚠" not in plain

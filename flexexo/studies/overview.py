@@ -12,6 +12,7 @@ from __future__ import annotations
 from flexexo.reproduction.claims import CLAIMS
 from flexexo.reproduction.matrix import Matrix, md_cell
 from flexexo.reproduction.rules import VERDICT_LABELS
+from flexexo.studies.maps.unknowns import noun
 
 __all__ = ["with_tuned_column", "overview_markdown", "fair_tuning_sentence"]
 
@@ -55,12 +56,14 @@ def _reach_cell(reach) -> str:
         return "— (on no map)"
     if reach.extent == "no plausible point":
         return "— (no plausible point)"
-    where = f"{reach.held} of {reach.plausible} points, {reach.maps_held} of {reach.maps} maps"
+    where = (f"{reach.held} of {reach.plausible} plausible points, on {reach.maps_held} of "
+             f"{reach.maps} map{'' if reach.maps == 1 else 's'}")
     if reach.extent == "whole":
         return f"everywhere ({where})"
     if reach.extent == "nowhere":
         return f"nowhere ({where})"
-    by = f"; decided by {', '.join(reach.deciders)}" if reach.deciders else ""
+    by = (f"; decided by {' and '.join(noun(d) for d in reach.deciders)}" if reach.deciders
+          else "")
     return f"in part ({where}{by})"
 
 

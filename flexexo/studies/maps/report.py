@@ -17,6 +17,7 @@ import numpy as np
 
 from flexexo.reproduction.claims import claim
 from flexexo.reproduction.rules import VERDICTS
+from flexexo.studies.maps.unknowns import noun
 
 __all__ = ["ClaimRegion", "claim_regions", "region_sentence", "map_markdown", "claims_markdown",
            "ClaimReach", "claim_reach", "headline", "load_maps", "maps_folder", "varying_claims", "uniform_claims",
@@ -185,7 +186,8 @@ def region_sentence(region: ClaimRegion, spec) -> str:
         ax, ay = spec.axes
         where = (f"holds on part of the plausible region, {region.held} of {region.plausible} "
                  f"points, all with {_range(ax, region.x_range)} and {_range(ay, region.y_range)}")
-    dec = (" and ".join(region.deciders) + (" decides" if len(region.deciders) == 1 else " decide")
+    dec = (" and ".join(noun(d) for d in region.deciders)
+           + (" decides" if len(region.deciders) == 1 else " decide")
            + " it" if region.deciders else "neither unknown moves its verdict")
     return f"{text}: {where}; {dec}."
 
@@ -402,7 +404,7 @@ def claims_markdown(tables: dict) -> str:
             cell = {"whole": "whole", "nowhere": "nowhere", "no plausible point": "—"}.get(
                 r.extent, f"part ({r.held} of {r.plausible})")
             if r.deciders:
-                cell += " · " + ", ".join(r.deciders)
+                cell += " · " + " and ".join(noun(d) for d in r.deciders)
             cells.append(cell)
         rows.append(f"| {claim(cid).text} | " + " | ".join(cells) + " |")
     return head + "\n" + "\n".join(rows)

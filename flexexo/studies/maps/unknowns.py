@@ -30,7 +30,7 @@ from flexexo.model.params import STANDARD_GRAVITY
 from flexexo.paper import TABLE1, surface_gains
 from flexexo.reproduction.assumptions import JOINT_COUNTS, MOTOR_COUNTS, Assumptions
 
-__all__ = ["Unknown", "UNKNOWNS", "in_plane", "MASS_PARAMETER", "MOTOR_PER_JOINT_COUNT"]
+__all__ = ["Unknown", "UNKNOWNS", "in_plane", "noun", "MASS_PARAMETER", "MOTOR_PER_JOINT_COUNT"]
 
 #: The plant parameter whose error the controllers do not know: the forearm's mass m2
 #: (Table 1: 1.1 kg), where a strapped-in limb or a payload adds mass.
@@ -275,3 +275,30 @@ def in_plane(a: Assumptions, base: Assumptions, x: Unknown, y: Unknown):
         return None
     reset = a.replace(**{f: getattr(base, f) for f in x.fields + y.fields})
     return (cx, cy) if reset == base else None
+
+
+def noun(name: str) -> str:
+    """What an unknown is called in prose: its label without the unit.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`UNKNOWNS`.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    KeyError
+        If ``name`` is not an unknown.
+
+    Examples
+    --------
+    >>> noun("spring_rate")
+    'spring rate K1 = K2'
+    """
+    import re
+
+    return re.sub(r"\s*\[[^\]]*\]$", "", UNKNOWNS[name].label)
