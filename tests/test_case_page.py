@@ -257,3 +257,19 @@ def test_a_premise_that_fails_reads_as_a_sentence(reproduction):
     (row,) = [r for r in claim_rows(matrix, numbers, "4") if "flat top" in r.claim]
     assert row.why.startswith("its premise does not hold (the platform shows a flat top")
     assert not row.why.endswith("does not hold")
+
+
+def test_a_stopped_run_says_so_in_its_own_column(reproduction):
+    """How a run ended has its own column; a number column never holds "lost at …" (Case 2's
+    diverged runs were once shown as "stable before the fault: diverged at t = 6.01 s")."""
+    from flexexo.reproduction.case_page import case_page
+
+    out = reproduction[0]
+    for case in ("case1", "case2"):
+        lines = case_page(case, out_dir=out).numbers_markdown().splitlines()
+        head = [c.strip() for c in lines[0].strip("|").split("|")]
+        assert head[:3] == ["scenario", "run", "ended"]
+        for line in lines[2:]:
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            assert cells[2] == "finished" or " at t = " in cells[2], line
+            assert not any(" at t = " in c for c in cells[3:]), line

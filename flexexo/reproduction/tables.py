@@ -114,8 +114,9 @@ def numbers_table(numbers: dict, case: str, keys, fields: dict) -> str:
     Returns
     -------
     str
-        A run that was lost or diverged shows that and when instead of its
-        numbers.
+        The column "ended" says whether each run finished, or was lost or diverged and
+        when; a run that stopped shows "—" for its numbers (a yes/no field, such as being
+        stable before Case 2's fault, still shows).
 
     Raises
     ------
@@ -125,21 +126,23 @@ def numbers_table(numbers: dict, case: str, keys, fields: dict) -> str:
     """
     if case not in CASES:
         raise ValueError(f"case: expected one of {list(CASES)}, got {case!r}")
-    head = "| scenario | run | " + " | ".join(fields) + " |\n|---|---|" + "---|" * len(fields) + "\n"
+    head = ("| scenario | run | ended | " + " | ".join(fields) + " |\n|---|---|---|"
+            + "---|" * len(fields) + "\n")
     rows = []
     for k in keys:
         for run, d in numbers[k][0].case(case).runs().items():
             bad = [f for f, _ in fields.values() if not hasattr(d, f)]
             if bad:
                 raise ValueError(f"fields: expected attributes of {type(d).__name__}, got {bad}")
-            if not d.ok:
-                cells = [f"{d.status} at t = {fmt(d.t_end, 4)} s"] + ["—"] * (len(fields) - 1)
-            else:
-                cells = []
-                for field, unit in fields.values():
-                    val = getattr(d, field)
-                    cells.append(", ".join(fmt(x, 3, unit) for x in val) if isinstance(val, (list, tuple))
-                                 else fmt(val, 3, unit))
+            cells = ["finished" if d.ok else f"{d.status} at t = {fmt(d.t_end, 4)} s"]
+            for field, unit in fields.values():
+                val = getattr(d, field)
+                if not d.ok and not isinstance(val, bool):
+                    cells.append("—")  # a number of a run that stopped measures nothing
+                elif isinstance(val, (list, tuple)):
+                    cells.append(", ".join(fmt(x, 3, unit) for x in val))
+                else:
+                    cells.append(fmt(val, 3, unit))
             rows.append(f"| {md_cell(scenario(k).label)} | {md_cell(run)} | " + " | ".join(cells) + " |")
     return head + "\n".join(rows)
 
