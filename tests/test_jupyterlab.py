@@ -41,7 +41,7 @@ import flexexo
 from flexexo.model.params import TABLE1
 from flexexo.paper import TABLE2
 from flexexo.reproduction import reproduce
-from flexexo.reproduction.case_page import CASE_PAGES
+from flexexo.reproduction.case_page import CASE_PAGES, STEP_PROBE_FIGURE
 
 ROOT = Path(__file__).resolve().parent.parent
 #: Where scripts/_env.sh installs the project's JupyterLab settings, under the app's settings.
@@ -449,7 +449,8 @@ def test_case_1_runs_whole_in_jupyterlab(lab, check_book, tmp_path):
         assert not ran, f"the reproduction in {lab.reused} was not reused"
         assert shown["progressBars"] == 0, shown
     want = _book_figures(check_book, nb, CASE, tmp_path)
-    assert want == len(CASE_PAGES["case1"].figures) > 0  # glued for the book, shown in Jupyter
+    # glued for the book and shown in Jupyter: the rungs' figures and the step probe's
+    assert want == len(CASE_PAGES["case1"].figures) + len([STEP_PROBE_FIGURE]) > 1
     assert shown["images"] == want, shown
     assert shown["widgetErrors"] == [] and shown["widgetTracebacks"] == [], shown
 
