@@ -51,7 +51,7 @@ from flexexo import _manifest
 from flexexo._version import __version__
 
 __all__ = ["STUDY", "SPEC", "RESULTS", "CHUNKS", "WRITER", "chunk_name", "pandas", "parquet",
-           "toml_value", "study_json", "check_counts", "run_chunks", "load_table"]
+           "read_toml", "toml_value", "study_json", "check_counts", "run_chunks", "load_table"]
 
 #: The manifest's ``writer`` of every study folder. It names the first study command, and
 #: stays the same for every kind so that the committed folders stay readable.
@@ -118,6 +118,35 @@ def parquet(df) -> bytes:
     buf = io.BytesIO()
     df.to_parquet(buf, engine="pyarrow", index=False)
     return buf.getvalue()
+
+
+def read_toml(path) -> dict:
+    """A study's TOML file, read as UTF-8.
+
+    Parameters
+    ----------
+    path : path-like
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    ValueError
+        Naming ``spec``: the file is not UTF-8, or not valid TOML.
+    OSError
+        If the file cannot be read.
+    """
+    import tomllib  # Python 3.11 and later
+
+    text = Path(path).read_bytes()
+    try:
+        return tomllib.loads(text.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"spec: expected a UTF-8 text file: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"spec: not valid TOML: {exc}") from None
 
 
 def toml_value(v) -> str:

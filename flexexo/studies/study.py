@@ -9,9 +9,8 @@ grid of points of two unknowns with the claims judged at each
 """
 from __future__ import annotations
 
-from pathlib import Path
 
-from flexexo.studies import maps, montecarlo, sweep
+from flexexo.studies import maps, montecarlo, store, sweep
 from flexexo.studies.maps.spec import KIND, VerdictMapSpec, verdict_spec_from_dict
 from flexexo.studies.sweep.spec import StudySpec, spec_from_dict
 
@@ -21,18 +20,6 @@ __all__ = ["load_spec", "run_sweep", "KINDS", "ROWS", "kind_of"]
 KINDS = ("sweep", KIND, montecarlo.KIND)
 #: What one row of each kind's table is, in the plural: runs, grid points, drawn plants.
 ROWS = {"sweep": "runs", KIND: "points", montecarlo.KIND: "plants"}
-
-
-def _read(path) -> dict:
-    import tomllib  # Python 3.11 and later
-
-    text = Path(path).read_bytes()
-    try:
-        return tomllib.loads(text.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"spec: expected a UTF-8 text file: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"spec: not valid TOML: {exc}") from None
 
 
 def _kind(data: dict) -> str:
@@ -68,7 +55,7 @@ def load_spec(path):
     OSError
         If the file cannot be read.
     """
-    data = _read(path)
+    data = store.read_toml(path)
     if _kind(data) == montecarlo.KIND:
         return montecarlo.montecarlo_spec_from_dict(data)
     if _kind(data) == KIND:
@@ -133,7 +120,7 @@ def run_sweep(spec, out, *, workers: int = 2, scheduler=None, progress: bool = T
         As the kind's function; for a verdict map also a ``scheduler``, which it cannot use.
     """
     kind = (kind_of(spec) if isinstance(spec, (StudySpec, VerdictMapSpec, montecarlo.MonteCarloSpec))
-            else _kind(_read(spec)))
+            else _kind(store.read_toml(spec)))
     if kind in (KIND, montecarlo.KIND):
         if scheduler is not None:
             what = "a verdict map" if kind == KIND else "a Monte Carlo study"
@@ -143,7 +130,7 @@ def run_sweep(spec, out, *, workers: int = 2, scheduler=None, progress: bool = T
             return montecarlo.run_montecarlo(spec, out, workers=workers, progress=progress,
                                              max_chunks=max_chunks)
         return maps.run_map(spec, out, workers=workers, progress=progress, max_chunks=max_chunks)
-    if not isinstance(spec, StudySpec) and "kind" in (_read(spec).get("study") or {}):
+    if not isinstance(spec, StudySpec) and "kind" in (store.read_toml(spec).get("study") or {}):
         spec = load_spec(spec)  # the sweep's own reader knows no kind key
     return sweep.run_sweep(spec, out, workers=workers, scheduler=scheduler, progress=progress,
                            max_chunks=max_chunks)

@@ -85,7 +85,6 @@ import itertools
 import json
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -94,6 +93,7 @@ from flexexo.sim.disturbances import Friction
 from flexexo.control.sensors import Sensor
 from flexexo.reproduction.cases import T_FAULT, T_SINE, T_STEP
 from flexexo.reproduction.scenarios import LADDER, SCENARIOS, scenario
+from flexexo.studies.store import read_toml
 
 __all__ = ["Axis", "Metrics", "StudySpec", "load_spec", "spec_from_dict", "CONTROLLERS",
            "CASES", "METRICS", "TARGET_KINDS", "SENSOR_FIELDS", "FRICTION_FIELDS"]
@@ -518,13 +518,4 @@ def load_spec(path) -> StudySpec:
     OSError
         If the file cannot be read.
     """
-    import tomllib  # Python 3.11 and later
-
-    text = Path(path).read_bytes()
-    try:
-        data = tomllib.loads(text.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"spec: expected a UTF-8 text file: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"spec: not valid TOML: {exc}") from None
-    return spec_from_dict(data)
+    return spec_from_dict(read_toml(path))

@@ -36,11 +36,11 @@ import hashlib
 import json
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 from flexexo.reproduction.scenarios import SCENARIOS, scenario
 from flexexo.studies.sweep.spec import CASES, CONTROLLERS, _count, _number, _string
 from flexexo.studies.tuning.space import TORQUE_WEIGHT, TUNING_CASES
+from flexexo.studies.store import read_toml
 
 __all__ = ["TuningSpec", "tuning_spec_from_dict", "load_tuning_spec"]
 
@@ -245,12 +245,4 @@ def load_tuning_spec(path) -> TuningSpec:
     ValueError
         If the file is not valid UTF-8 TOML, or as :func:`tuning_spec_from_dict`.
     """
-    import tomllib
-
-    try:
-        data = tomllib.loads(Path(path).read_bytes().decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"spec: expected a UTF-8 text file: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"spec: not valid TOML: {exc}") from None
-    return tuning_spec_from_dict(data)
+    return tuning_spec_from_dict(read_toml(path))
